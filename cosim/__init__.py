@@ -1,0 +1,21 @@
+"""cosim: co-simulation of FMUs and block diagrams with an energy audit.
+
+>>> import cosim
+>>> result = cosim.load("diagrams/examples/oscillator.yaml").run()
+>>> result.df.head()
+"""
+
+from cosim.block import Block, BlockConfigError, PowerPortDecl
+from cosim.blocks import register_block
+from cosim.diagram.load import load, loads
+from cosim.diagram.model import Diagram
+from cosim.errors import CosimError, DiagramError, FmuError, SimulationError
+from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Block", "BlockConfigError", "CosimError", "Diagram", "DiagramError", "FmuError",
+    "PORT_KINDS", "Parameter", "PowerPort", "PowerPortDecl", "Signal", "SimulationError",
+    "load", "loads", "register_block",
+]

@@ -1,0 +1,278 @@
+"""The contract every block honours, native or FMU.
+
+A block declares its signals (:class:`~cosim.ports.Signal`), parameters and
+power ports. The orchestrator owns every number: it hands the block views of
+plan-owned float64 arrays and calls two functions,
+
+``output(t, u, x, p, y)``
+    write the outputs ``y`` at time ``t`` [s] from the state ``x``, the
+    parameters ``p`` and, for feedthrough outputs, the inputs ``u``;
+``update(t, h, u, x, p)``
+    advance the state ``x`` in place from ``t`` to ``t + h`` [s] with the
+    inputs held constant (zero-order hold).
+
+Native blocks write both as ``@staticmethod`` functions of arrays only, so that
+the plan can later be lowered to a compiled loop. An FMU block implements
+them as sequences of FMI calls on value-reference arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from cosim.errors import choices, did_you_mean
+from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal, power_port
+
+
+class BlockConfigError(ValueError):
+    """A block rejected its configuration.
+
+    Attributes
+    ----------
+    parameter : str or None
+        The parameter at fault, so the caller can point at its YAML line.
+    suggestion : str or None
+    """
+
+    def __init__(self, message: str, parameter: str | None = None,
+                 suggestion: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
+        self.suggestion = suggestion
+
+
+@dataclass(frozen=True)
+class PowerPortDecl:
+    """Class-level declaration of a power port over two vector signals."""
+
+    name: str
+    kind: str
+    effort: str
+    flow: str
+    exact_energy: str | None = None
+
+
+@dataclass(frozen=True)
+class ResolvedSignal:
+    """A signal with its size known."""
+
+    name: str
+    size: int
+    unit: str
+    default: np.ndarray | None
+    feedthrough: tuple
+    kind: str = "Real"
+    description: str = ""
+
+
+class Block:
+    """Base class of every block.
+
+    Subclasses set the class attributes below and implement ``output`` and
+    ``update`` (as static functions for native blocks).
+
+    Parameters
+    ----------
+    name : str
+        Instance name in the diagram.
+    parameters : dict, optional
+        Parameter values by name; missing ones take their declared default.
+    step : float, optional
+        Communication step of this block [s]; the diagram's base step if None.
+
+    Attributes
+    ----------
+    type_name : str
+        Name under which the block type is registered (``type:`` in YAML).
+    inputs, outputs : tuple of Signal
+    parameters : tuple of Parameter
+    power_ports : tuple of PowerPortDecl
+    stored_energy, dissipated_energy : str or None
+        Names of the outputs carrying stored [J] and dissipated [J] energy.
+    """
+
+    type_name: ClassVar[str] = ""
+    inputs: ClassVar[tuple[Signal, ...]] = ()
+    outputs: ClassVar[tuple[Signal, ...]] = ()
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
+    power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
+    stored_energy: ClassVar[str | None] = None
+    dissipated_energy: ClassVar[str | None] = None
+
+    def __init__(self, name: str, parameters: dict | None = None, step: float | None = None):
+        self.name = name
+        self.step = step
+        self.params = self._resolve_parameters(dict(parameters or {}))
+        self.configure()
+        self.input_signals = tuple(self._resolve_signal(s) for s in self.declared_inputs())
+        self.output_signals = tuple(self._resolve_signal(s) for s in self.declared_outputs())
+        self.ports = self._resolve_power_ports()
+
+    # ----------------------------------------------------------------- declarations
+    def declared_inputs(self) -> tuple[Signal, ...]:
+        """Inputs of this instance (override when they depend on parameters)."""
+        return self.inputs
+
+    def declared_outputs(self) -> tuple[Signal, ...]:
+        return self.outputs
+
+    def declared_power_ports(self) -> tuple[PowerPort, ...]:
+        """Power ports of this instance, as element lists."""
+        sizes = {s.name: s.size for s in self.input_signals + self.output_signals}
+        return tuple(power_port(d.name, d.kind, d.effort, d.flow, sizes.get(d.effort, 0),
+                                d.exact_energy)
+                     for d in self.power_ports)
+
+    def configure(self) -> None:
+        """Hook: derive data from ``self.params`` (check values, build tables)."""
+
+    # ----------------------------------------------------------------- numeric contract
+    def num_states(self) -> int:
+        """Length of the state vector."""
+        return 0
+
+    def initial_state(self) -> np.ndarray:
+        """State at the start time."""
+        return np.zeros(self.num_states())
+
+    def parameter_vector(self) -> np.ndarray:
+        """The numeric parameters packed in declaration order (float64)."""
+        parts = [np.atleast_1d(np.asarray(self.params[p.name], dtype=float)).ravel()
+                 for p in self.parameters if p.kind != "any"]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def parameter_slice(self, name: str) -> slice:
+        """Where parameter ``name`` sits in :meth:`parameter_vector`."""
+        offset = 0
+        for p in self.parameters:
+            if p.kind == "any":
+                continue
+            n = np.size(self.params[p.name])
+            if p.name == name:
+                return slice(offset, offset + n)
+            offset += n
+        raise KeyError(name)
+
+    def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
+        """Hook: the plan hands over the views this block will be called with."""
+
+    def initialize(self, t0: float, t_stop: float, u: np.ndarray, x: np.ndarray,
+                   p: np.ndarray) -> None:
+        """Hook called once before the first output, with inputs at their defaults.
+
+        ``x`` already holds :meth:`initial_state`; a block may overwrite it.
+        """
+
+    output: Any = None
+    update: Any = None
+
+    def set_parameter(self, name: str, value: Any, p: np.ndarray) -> None:
+        """Change a parameter during a run (a timed event).
+
+        The default writes the new value into the parameter vector ``p``; blocks
+        with derived data re-derive it here.
+        """
+        spec = self._parameter_spec(name)
+        if not spec.tunable:
+            raise BlockConfigError(f"parameter '{name}' of {self.type_name} cannot change "
+                                   "during a run", name)
+        new = self._coerce(spec, value)
+        current = np.atleast_1d(np.asarray(self.params[name], dtype=float))
+        if np.size(new) != current.size:
+            raise BlockConfigError(f"parameter '{name}' has {current.size} element(s), "
+                                   f"the event gives {np.size(new)}", name)
+        self.params[name] = new
+        p[self.parameter_slice(name)] = np.atleast_1d(np.asarray(new, dtype=float)).ravel()
+
+    def close(self) -> None:
+        """Release resources (FMU instances, files)."""
+
+    # ----------------------------------------------------------------- helpers
+    def _parameter_spec(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        names = [p.name for p in self.parameters]
+        raise BlockConfigError(
+            f"{self.type_name} has no parameter '{name}'", name,
+            did_you_mean(name, names) or f"its parameters: {choices(names)}")
+
+    def _resolve_parameters(self, given: dict) -> dict:
+        declared = {p.name: p for p in self.parameters}
+        for name in given:
+            if name not in declared:
+                self._parameter_spec(name)  # raises with a suggestion
+        values = {}
+        for name, spec in declared.items():
+            if name in given:
+                values[name] = self._coerce(spec, given[name])
+            elif spec.default is None:
+                raise BlockConfigError(
+                    f"{self.type_name} needs parameter '{name}'"
+                    + (f" [{spec.unit}]" if spec.unit else "")
+                    + (f": {spec.description}" if spec.description else ""), name,
+                    f"add it under parameters: {name}: VALUE")
+            else:
+                values[name] = self._coerce(spec, spec.default)
+        return values
+
+    @staticmethod
+    def _coerce(spec: Parameter, value: Any) -> Any:
+        if spec.kind == "any":
+            return value
+        if spec.kind == "bool":
+            if isinstance(value, bool) or value in (0, 1):
+                return bool(value)
+            raise BlockConfigError(f"parameter '{spec.name}' must be true or false, "
+                                   f"got {value!r}", spec.name)
+        if spec.kind == "int":
+            if isinstance(value, bool) or not float(_number(spec, value)).is_integer():
+                raise BlockConfigError(f"parameter '{spec.name}' must be an integer, "
+                                       f"got {value!r}", spec.name)
+            return int(_number(spec, value))
+        arr = np.asarray(_number(spec, value), dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise BlockConfigError(f"parameter '{spec.name}' must be finite, got {value!r}",
+                                   spec.name)
+        return float(arr) if arr.ndim == 0 else arr
+
+    def _size_of(self, size: int | str) -> int:
+        if isinstance(size, int):
+            return size
+        value = self.params[size]
+        return int(value) if np.ndim(value) == 0 and isinstance(value, int) else int(np.size(value))
+
+    def _resolve_signal(self, s: Signal) -> ResolvedSignal:
+        n = self._size_of(s.size)
+        default = None
+        if s.default is not None:
+            d = np.asarray(self.params[s.default] if isinstance(s.default, str) else s.default,
+                           dtype=float).ravel()
+            default = np.full(n, d[0]) if d.size == 1 else d
+        if s.feedthrough is True:
+            ft = tuple(i.name for i in self.declared_inputs())
+        else:
+            ft = tuple(s.feedthrough or ())
+        return ResolvedSignal(s.name, n, s.unit, default, ft, s.kind, s.description)
+
+    def _resolve_power_ports(self) -> tuple[PowerPort, ...]:
+        ports = self.declared_power_ports()
+        for port in ports:
+            if port.kind not in PORT_KINDS:
+                raise BlockConfigError(f"unknown power port kind '{port.kind}'", None,
+                                       did_you_mean(port.kind, PORT_KINDS))
+        return ports
+
+
+
+def _number(spec: Parameter, value: Any) -> Any:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BlockConfigError(f"parameter '{spec.name}' must be a number"
+                               + (f" [{spec.unit}]" if spec.unit else "")
+                               + f", got {value!r}", spec.name) from None
+    return value

@@ -1,0 +1,73 @@
+"""Gain, weighted sum and integrator of vector signals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.block import Block
+from cosim.blocks.registry import register_block
+from cosim.ports import Parameter, Signal
+
+
+@register_block
+class Gain(Block):
+    """y = k u, elementwise, for a vector of ``n`` elements."""
+
+    parameters = (Parameter("k", 1.0, description="gain (scalar)"),
+                  Parameter("n", 1, kind="int", description="number of elements"))
+    inputs = (Signal("u", size="n", default=None),)
+    outputs = (Signal("y", size="n", feedthrough=True),)
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        y[:] = p[0] * u
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        pass
+
+
+@register_block
+class Add(Block):
+    """y = ka a + kb b, for vectors of ``n`` elements."""
+
+    parameters = (Parameter("ka", 1.0), Parameter("kb", 1.0),
+                  Parameter("n", 1, kind="int", description="number of elements"))
+    inputs = (Signal("a", size="n", default=None), Signal("b", size="n", default=None))
+    outputs = (Signal("y", size="n", feedthrough=True),)
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        n = y.shape[0]
+        y[:] = p[0] * u[:n] + p[1] * u[n:]
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        pass
+
+
+@register_block
+class Integrator(Block):
+    """y = x, dx/dt = u, exact for an input held over each step.
+
+    The output is the state, so it has no direct feedthrough: the integrator
+    breaks algebraic loops.
+    """
+
+    parameters = (Parameter("x0", 0.0, description="initial value (sets the size)"),)
+    inputs = (Signal("u", size="x0", default=None),)
+    outputs = (Signal("y", size="x0"),)
+
+    def num_states(self) -> int:
+        return int(np.size(self.params["x0"]))
+
+    def initial_state(self) -> np.ndarray:
+        return np.atleast_1d(np.asarray(self.params["x0"], dtype=float)).copy()
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        y[:] = x
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        x += h * u

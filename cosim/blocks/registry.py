@@ -1,0 +1,58 @@
+"""The registry of native block types, looked up by ``type:`` in YAML.
+
+A type is either a registered name (``Sine``) or an import path of a user's
+own class (``mypackage.models:Gripper``), so a researcher's block is a plain
+Python class that needs no change to this package.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from cosim.block import Block
+from cosim.errors import choices, did_you_mean
+
+BLOCK_TYPES: dict[str, type[Block]] = {}
+
+
+def register_block(cls: type[Block]) -> type[Block]:
+    """Class decorator: make ``cls`` available as ``type: cls.type_name``."""
+    if not cls.type_name:
+        cls.type_name = cls.__name__
+    if cls.type_name in BLOCK_TYPES and BLOCK_TYPES[cls.type_name] is not cls:
+        raise ValueError(f"block type '{cls.type_name}' is registered twice")
+    BLOCK_TYPES[cls.type_name] = cls
+    return cls
+
+
+class UnknownBlockType(LookupError):
+    """No block type of that name; carries a suggestion."""
+
+    def __init__(self, message: str, suggestion: str | None):
+        super().__init__(message)
+        self.suggestion = suggestion
+
+
+def block_type(name: str) -> type[Block]:
+    """The class registered as ``name``, or imported from ``module:Class``.
+
+    Raises
+    ------
+    UnknownBlockType
+        With a did-you-mean over the registered names.
+    """
+    if name in BLOCK_TYPES:
+        return BLOCK_TYPES[name]
+    if ":" in name:
+        module_name, _, attr = name.partition(":")
+        try:
+            cls = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as exc:
+            raise UnknownBlockType(f"cannot import block type '{name}': {exc}",
+                                   "check the module is importable and the class name") from None
+        if not (isinstance(cls, type) and issubclass(cls, Block)):
+            raise UnknownBlockType(f"'{name}' is not a subclass of cosim.Block", None)
+        return cls
+    raise UnknownBlockType(f"unknown block type '{name}'",
+                           did_you_mean(name, BLOCK_TYPES)
+                           or f"registered types: {choices(BLOCK_TYPES)}")

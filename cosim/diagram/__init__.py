@@ -1,0 +1,1 @@
+"""Diagrams: YAML loading with locations, includes, overrides and schema checks."""

@@ -1,0 +1,187 @@
+"""Loading a diagram: read YAML, resolve ``include:`` and ``use:``, apply overrides, check.
+
+``include: base.yaml`` (or a list) at the top merges whole diagrams: the
+including file wins. ``use: humans/spring.yaml`` inside a block takes the block
+definition from another file (a mapping with ``type``/``fmu``, ``parameters``
+...), and the keys written next to ``use:`` override it. Both are resolved
+relative to the file that names them, so parts can be swapped in one line.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+from cosim.diagram.located import LocatedDoc, merge, parse_yaml, read_yaml, splice, subdoc
+from cosim.diagram.model import Diagram
+from cosim.diagram.overrides import apply_overrides
+from cosim.diagram.schema import block_source_problems, check_schema
+from cosim.errors import DiagramError, Location, Problem, ProblemCollector
+
+
+def _relative(doc: LocatedDoc, path: tuple, text: str) -> Path:
+    file = doc.where(path).file
+    base = Path(file).parent if not file.startswith(("<", "--set")) else Path.cwd()
+    p = Path(text).expanduser()
+    return p if p.is_absolute() else (base / p).resolve()
+
+
+def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
+    if not isinstance(doc.data, dict) or "include" not in doc.data:
+        return doc
+    items = doc.data["include"]
+    items = [items] if isinstance(items, str) else items
+    if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+        raise DiagramError(Problem("include must be a file name or a list of file names",
+                                   doc.where(("include",)), ("include",)))
+    base = None
+    for i, item in enumerate(items):
+        where = ("include",) if isinstance(doc.data["include"], str) else ("include", i)
+        included = _load_file(_relative(doc, where, item), chain, doc.where(where), where)
+        base = included if base is None else merge(base, included)
+    top = LocatedDoc({k: v for k, v in doc.data.items() if k != "include"},
+                     {p: loc for p, loc in doc.locations.items() if p[:1] != ("include",)},
+                     doc.file)
+    return merge(base, top)
+
+
+def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = None,
+               yaml_path: tuple = ()) -> LocatedDoc:
+    if path in chain:
+        cycle = " -> ".join(str(p) for p in chain + (path,))
+        raise DiagramError(Problem(f"include cycle: {cycle}", named_at, yaml_path,
+                                   "remove one of the includes"))
+    if not path.exists():
+        raise DiagramError(Problem(f"file not found: {path}", named_at or Location(str(path)),
+                                   yaml_path, "paths are relative to the file that names them"))
+    doc = read_yaml(path)
+    return _resolve_includes(doc, chain + (path,))
+
+
+def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:
+    blocks = doc.data.get("blocks") if isinstance(doc.data, dict) else None
+    if not isinstance(blocks, dict):
+        return
+    for name, spec in list(blocks.items()):
+        if not isinstance(spec, dict) or "use" not in spec:
+            continue
+        path = ("blocks", name)
+        where = path + ("use",)
+        if not isinstance(spec["use"], str):
+            raise DiagramError(Problem("use must be a file name", doc.where(where), where))
+        used = _load_block_file(_relative(doc, where, spec["use"]), chain, doc.where(where),
+                                where)
+        local = subdoc(doc, path)
+        local.data.pop("use")
+        local.locations = {p: loc for p, loc in local.locations.items() if p[:1] != ("use",)}
+        splice(doc, path, merge(used, local))
+
+
+def _load_block_file(path: Path, chain: tuple[Path, ...], named_at: Location,
+                     yaml_path: tuple) -> LocatedDoc:
+    if path in chain:
+        cycle = " -> ".join(str(p) for p in chain + (path,))
+        raise DiagramError(Problem(f"use cycle: {cycle}", named_at, yaml_path))
+    if not path.exists():
+        raise DiagramError(Problem(f"file not found: {path}", named_at, yaml_path,
+                                   "paths are relative to the file that names them"))
+    used = read_yaml(path)
+    if not isinstance(used.data, dict):
+        raise DiagramError(Problem("a block file must be a mapping (type or fmu, parameters, "
+                                   "...)", used.where(()), ()))
+    if "use" in used.data:  # a part that refines another part
+        wrapper = LocatedDoc({"blocks": {"_": used.data}},
+                             {("blocks", "_") + p: loc for p, loc in used.locations.items()},
+                             used.file)
+        _resolve_uses(wrapper, chain + (path,))
+        used = subdoc(wrapper, ("blocks", "_"))
+    return used
+
+
+def _time_problems(doc: LocatedDoc) -> list[Problem]:
+    t = doc.data.get("time")
+    problems = []
+    if not isinstance(t, dict) or not all(isinstance(t.get(k, 0.0), (int, float))
+                                          for k in ("start", "stop", "step")):
+        return problems
+    start, stop, step = float(t.get("start", 0.0)), t.get("stop"), t.get("step")
+    if stop is None or step is None or step <= 0:
+        return problems
+    if stop <= start:
+        problems.append(Problem(f"stop time {stop} is not after start time {start}",
+                                doc.where(("time", "stop")), ("time", "stop"),
+                                "time.stop must be greater than time.start"))
+        return problems
+    n = (stop - start) / step
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        problems.append(Problem(
+            f"the run length {stop - start} s is not an integer multiple of the base step "
+            f"{step} s", doc.where(("time", "stop")), ("time", "stop"),
+            f"use time.stop = {start + math.ceil(n) * step:g} or another step"))
+    for name, b in (doc.data.get("blocks") or {}).items():
+        if isinstance(b, dict) and isinstance(b.get("step"), (int, float)) and b["step"] > 0:
+            ratio = b["step"] / step
+            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+                lower = max(1, math.floor(ratio)) * step
+                problems.append(Problem(
+                    f"block step {b['step']} s is not an integer multiple of the base step "
+                    f"{step} s", doc.where(("blocks", name, "step")), ("blocks", name, "step"),
+                    f"use {lower:g} or {max(1, math.ceil(ratio)) * step:g}"))
+    return problems
+
+
+def load_doc(doc: LocatedDoc, source: Path | None = None,
+             overrides: Mapping[str, Any] | None = None) -> Diagram:
+    """Turn a parsed document into a checked :class:`Diagram`.
+
+    Raises
+    ------
+    DiagramError
+        With every structural problem found.
+    """
+    chain = (source,) if source else ()
+    doc = _resolve_includes(doc, chain)
+    _resolve_uses(doc, chain)
+    overrides = dict(overrides or {})
+    if overrides:
+        apply_overrides(doc, overrides)
+    collected = ProblemCollector()
+    collected.problems.extend(check_schema(doc))
+    if not collected.problems:
+        collected.problems.extend(block_source_problems(doc))
+        collected.problems.extend(_time_problems(doc))
+    collected.raise_if_any()
+    return Diagram(doc, source, overrides)
+
+
+def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Diagram:
+    """Load a diagram file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML diagram.
+    overrides : mapping, optional
+        ``{"blocks.human.parameters.stiffness": 300}``: applied after includes
+        and uses, before checking.
+
+    Returns
+    -------
+    Diagram
+
+    Raises
+    ------
+    DiagramError
+        Naming file, line and YAML path of every problem.
+    """
+    path = Path(path).resolve()
+    if not path.exists():
+        raise DiagramError(Problem(f"diagram file not found: {path}", Location(str(path))))
+    return load_doc(read_yaml(path), path, overrides)
+
+
+def loads(text: str, overrides: Mapping[str, Any] | None = None,
+          name: str = "<string>") -> Diagram:
+    """Load a diagram from YAML text (paths resolve against the working directory)."""
+    return load_doc(parse_yaml(text, name), None, overrides)

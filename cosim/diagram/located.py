@@ -1,0 +1,196 @@
+"""YAML documents that remember where every value came from.
+
+A :class:`LocatedDoc` is plain Python data (dicts, lists, scalars) plus a map
+from YAML path to :class:`~cosim.errors.Location`. Merging two documents (an
+``include:`` or a ``use:``) and applying command-line overrides keep the
+location of whichever source supplied each value, so an error can always name
+the file and line the user has to edit.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+
+from cosim.errors import DiagramError, Location, Problem
+
+Path_ = tuple  # a YAML path: tuple of str keys and int indices
+
+
+@dataclass
+class LocatedDoc:
+    """Plain data with the location of every node.
+
+    Attributes
+    ----------
+    data : Any
+        The document as dicts, lists and scalars.
+    locations : dict
+        YAML path (tuple) -> Location of the key or item at that path.
+    file : str
+        The file the document was read from.
+    """
+
+    data: Any
+    locations: dict = field(default_factory=dict)
+    file: str = "<string>"
+
+    def where(self, path: Path_) -> Location:
+        """Location of ``path``, or of its nearest located ancestor."""
+        path = tuple(path)
+        while path:
+            if path in self.locations:
+                return self.locations[path]
+            path = path[:-1]
+        return self.locations.get((), Location(self.file))
+
+
+def _plain(node: Any, path: Path_, file: str, locations: dict) -> Any:
+    """Convert ruamel's round-trip nodes to plain data, recording locations."""
+    if isinstance(node, CommentedMap):
+        out = {}
+        for key, value in node.items():
+            key_path = path + (str(key),)
+            try:
+                line, col = node.lc.key(key)
+                locations[key_path] = Location(file, line + 1, col + 1)
+            except (KeyError, TypeError):
+                locations[key_path] = locations.get(path, Location(file))
+            out[str(key)] = _plain(value, key_path, file, locations)
+        return out
+    if isinstance(node, CommentedSeq):
+        out = []
+        for index, value in enumerate(node):
+            item_path = path + (index,)
+            try:
+                line, col = node.lc.item(index)
+                locations[item_path] = Location(file, line + 1, col + 1)
+            except (KeyError, TypeError, IndexError):
+                locations[item_path] = locations.get(path, Location(file))
+            out.append(_plain(value, item_path, file, locations))
+        return out
+    if isinstance(node, str):
+        return str(node)
+    if isinstance(node, bool):
+        return bool(node)
+    if isinstance(node, int):
+        return int(node)
+    if isinstance(node, float):
+        return float(node)
+    return node
+
+
+def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
+    """Parse YAML text into a :class:`LocatedDoc`.
+
+    Raises
+    ------
+    DiagramError
+        If the text is not valid YAML; names the line and column.
+    """
+    yaml = YAML(typ="rt")
+    yaml.allow_duplicate_keys = False
+    try:
+        node = yaml.load(text)
+    except MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        loc = Location(file, mark.line + 1, mark.column + 1) if mark else Location(file)
+        what = exc.problem or exc.context or "invalid YAML"
+        raise DiagramError(Problem(
+            f"malformed YAML: {what}", loc,
+            suggestion="check indentation, colons after keys and matching quotes/brackets"),
+        ) from None
+    except YAMLError as exc:  # pragma: no cover - ruamel raises marked errors for syntax
+        raise DiagramError(Problem(f"malformed YAML: {exc}", Location(file))) from None
+    locations = {(): Location(file, 1, 1)}
+    data = _plain(node, (), file, locations)
+    return LocatedDoc(data if data is not None else {}, locations, file)
+
+
+def read_yaml(path: str | Path) -> LocatedDoc:
+    """Read and parse a YAML file.
+
+    Raises
+    ------
+    DiagramError
+        If the file does not exist or is not valid YAML.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DiagramError(Problem(f"file not found: {path}", Location(str(path)))) from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+        raise DiagramError(Problem(f"cannot read {path}: {exc}", Location(str(path)))) from None
+    return parse_yaml(text, str(path))
+
+
+def subdoc(doc: LocatedDoc, path: Path_) -> LocatedDoc:
+    """The part of ``doc`` at ``path`` as a document of its own (locations re-rooted)."""
+    value = doc.data
+    for key in path:
+        value = value[key]
+    n = len(path)
+    locations = {p[n:]: loc for p, loc in doc.locations.items() if p[:n] == tuple(path)}
+    locations.setdefault((), doc.where(path))
+    return LocatedDoc(copy.deepcopy(value), locations, doc.file)
+
+
+def merge(base: LocatedDoc, top: LocatedDoc) -> LocatedDoc:
+    """Deep-merge ``top`` over ``base``: mappings merge, anything else is replaced.
+
+    Parameters
+    ----------
+    base : LocatedDoc
+        The included (lower priority) document.
+    top : LocatedDoc
+        The including document; its values win.
+
+    Returns
+    -------
+    LocatedDoc
+        A new document carrying, for every value, the location of its source;
+        neither input is modified.
+    """
+    locations = dict(base.locations)
+
+    def take(value: Any, path: Path_) -> Any:
+        for p in [p for p in locations if len(p) > len(path) and p[:len(path)] == path]:
+            del locations[p]
+        for p, loc in top.locations.items():
+            if p[:len(path)] == path:
+                locations[p] = loc
+        return copy.deepcopy(value)
+
+    def walk(b: Any, t: Any, path: Path_) -> Any:
+        if isinstance(b, dict) and isinstance(t, dict):
+            out = dict(b)
+            for key, value in t.items():
+                sub = path + (key,)
+                out[key] = walk(b[key], value, sub) if key in b else take(value, sub)
+                locations[sub] = top.where(sub)
+            return out
+        return take(t, path)
+
+    data = walk(copy.deepcopy(base.data), top.data, ())
+    return LocatedDoc(data, locations, top.file)
+
+
+def splice(doc: LocatedDoc, path: Path_, part: LocatedDoc) -> None:
+    """Replace the value at ``path`` in ``doc`` by ``part`` (in place), with its locations."""
+    path = tuple(path)
+    parent = doc.data
+    for key in path[:-1]:
+        parent = parent[key]
+    parent[path[-1]] = part.data
+    for p in [p for p in doc.locations if len(p) > len(path) and p[:len(path)] == path]:
+        del doc.locations[p]
+    for p, loc in part.locations.items():
+        if p:
+            doc.locations[path + p] = loc

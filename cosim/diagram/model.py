@@ -1,0 +1,192 @@
+"""The validated description of a diagram: typed specs that remember their YAML path.
+
+A :class:`Diagram` is what ``cosim.load`` returns. It knows where every value
+came from (for errors), can be planned (:meth:`Diagram.plan`) and run
+(:meth:`Diagram.run`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cosim.diagram.located import LocatedDoc
+from cosim.errors import Location
+
+
+@dataclass(frozen=True)
+class TimeSpec:
+    """Start, stop and base step of the run [s]."""
+
+    start: float
+    stop: float
+    step: float
+
+
+@dataclass
+class BlockSpec:
+    """One entry of ``blocks:``."""
+
+    name: str
+    type: str | None
+    fmu: Path | None
+    parameters: dict
+    step: float | None
+    ports: dict
+    fmi_type: str | None
+    substeps: int
+    energy: dict
+    path: tuple
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """``from`` -> ``to`` with an optional gain."""
+
+    source: str
+    target: str
+    gain: float
+    check_units: bool
+    path: tuple
+
+
+@dataclass(frozen=True)
+class BondSpec:
+    """Two power ports joined; implies two connections and a power meter."""
+
+    name: str
+    ports: tuple[str, str]
+    path: tuple
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    """At time ``at`` [s], set a parameter or an input of a block."""
+
+    at: float
+    block: str
+    parameter: str | None
+    input: str | None
+    value: Any
+    path: tuple
+
+
+@dataclass(frozen=True)
+class RecordSpec:
+    """Which signals to record, and every how many base steps."""
+
+    signals: tuple | None  # None: all
+    every: int
+    path: tuple
+
+
+@dataclass
+class Diagram:
+    """A loaded, structurally valid diagram.
+
+    Attributes
+    ----------
+    doc : LocatedDoc
+        The merged document (includes, uses and overrides applied).
+    source : Path or None
+        The top-level file.
+    overrides : dict
+        Overrides applied, as given.
+    """
+
+    doc: LocatedDoc
+    source: Path | None = None
+    overrides: dict = field(default_factory=dict)
+
+    # ----------------------------------------------------------------- typed views
+    def where(self, path: tuple) -> Location:
+        return self.doc.where(path)
+
+    @property
+    def time(self) -> TimeSpec:
+        t = self.doc.data["time"]
+        return TimeSpec(float(t.get("start", 0.0)), float(t["stop"]), float(t["step"]))
+
+    @property
+    def algorithm(self) -> str:
+        return self.doc.data.get("algorithm", "gauss-seidel")
+
+    @property
+    def blocks(self) -> list[BlockSpec]:
+        out = []
+        for name, b in self.doc.data["blocks"].items():
+            path = ("blocks", name)
+            fmu = None
+            if "fmu" in b:
+                fmu = self._relative_path(b["fmu"], path + ("fmu",))
+            out.append(BlockSpec(name, b.get("type"), fmu, dict(b.get("parameters") or {}),
+                                 b.get("step"), dict(b.get("ports") or {}), b.get("fmi_type"),
+                                 int(b.get("substeps", 1)), dict(b.get("energy") or {}),
+                                 path))
+        return out
+
+    @property
+    def connections(self) -> list[ConnectionSpec]:
+        return [ConnectionSpec(c["from"], c["to"], float(c.get("gain", 1.0)),
+                               bool(c.get("check_units", True)), ("connections", i))
+                for i, c in enumerate(self.doc.data.get("connections") or [])]
+
+    @property
+    def bonds(self) -> list[BondSpec]:
+        out = []
+        for i, b in enumerate(self.doc.data.get("bonds") or []):
+            a, c = b["between"]
+            out.append(BondSpec(b.get("name", f"{a}--{c}"), (a, c), ("bonds", i)))
+        return out
+
+    @property
+    def events(self) -> list[EventSpec]:
+        return [EventSpec(float(e["at"]), e["block"], e.get("parameter"), e.get("input"),
+                          e["value"], ("events", i))
+                for i, e in enumerate(self.doc.data.get("events") or [])]
+
+    @property
+    def record(self) -> RecordSpec:
+        r = self.doc.data.get("record", "all")
+        if isinstance(r, dict):
+            sig = r.get("signals", "all")
+            return RecordSpec(None if sig == "all" else tuple(sig), int(r.get("every", 1)),
+                              ("record", "signals"))
+        return RecordSpec(None if r == "all" else tuple(r), 1, ("record",))
+
+    def _relative_path(self, text: str, path: tuple) -> Path:
+        """Resolve a path written in YAML relative to the file that wrote it."""
+        p = Path(text).expanduser()
+        if p.is_absolute():
+            return p
+        file = self.where(path).file
+        base = Path(file).parent if file and not file.startswith(("--set", "<")) else Path.cwd()
+        return (base / p).resolve()
+
+    # ----------------------------------------------------------------- identity
+    def digest(self) -> str:
+        """sha256 of the resolved diagram (after includes and overrides)."""
+        blob = json.dumps(self.doc.data, sort_keys=True, default=str).encode()
+        return hashlib.sha256(blob).hexdigest()
+
+    # ----------------------------------------------------------------- actions
+    def plan(self, **options):
+        """Resolve everything for a run; see :class:`cosim.engine.plan.Plan`."""
+        from cosim.engine.plan import Plan
+        return Plan(self, **options)
+
+    def run(self, stop_time: float | None = None, **options):
+        """Plan and run the diagram; returns a :class:`cosim.result.Result`."""
+        from cosim.engine.loop import run_plan
+        plan = self.plan(stop_time=stop_time, **options)
+        try:
+            return run_plan(plan)
+        finally:
+            plan.close()
+
+    def validate(self) -> None:
+        """Build the plan and release it: raises DiagramError with every problem."""
+        self.plan().close()

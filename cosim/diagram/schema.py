@@ -1,0 +1,222 @@
+"""The shape of a diagram file, checked with JSON Schema.
+
+The schema says which keys exist and what type each value has; problems found
+are mapped back to the file and line of the offending value, with a
+did-you-mean for misspelt keys. Meaning (ports that exist, sizes that match)
+is checked later, when the plan is built.
+"""
+
+from __future__ import annotations
+
+import jsonschema
+
+from cosim.diagram.located import LocatedDoc
+from cosim.errors import Problem, choices, did_you_mean
+
+_number = {"type": "number"}
+_positive = {"type": "number", "exclusiveMinimum": 0}
+_port_ref = {"type": "string", "pattern": r"^[^.\s]+\..+$"}
+_var_list = {"oneOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"},
+                                               "minItems": 1}]}
+
+POWER_PORT = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["kind", "effort", "flow"],
+    "properties": {
+        "kind": {"type": "string"},
+        "effort": _var_list,
+        "flow": _var_list,
+        "energy": {"type": "string"},
+    },
+}
+
+BLOCK = {
+    "type": "object",
+    "additionalProperties": False,
+    "properties": {
+        "type": {"type": "string"},
+        "fmu": {"type": "string"},
+        "use": {"type": "string"},
+        "description": {"type": "string"},
+        "parameters": {"type": "object"},
+        "step": _positive,
+        "fmi_type": {"enum": ["CoSimulation", "ModelExchange"]},
+        "substeps": {"type": "integer", "minimum": 1},
+        "ports": {"type": "object", "additionalProperties": POWER_PORT},
+        "energy": {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {"stored": {"type": "string"}, "dissipated": {"type": "string"}},
+        },
+    },
+}
+
+CONNECTION = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["from", "to"],
+    "properties": {
+        "from": _port_ref,
+        "to": _port_ref,
+        "gain": _number,
+        "check_units": {"type": "boolean"},
+    },
+}
+
+BOND = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["between"],
+    "properties": {
+        "between": {"type": "array", "items": _port_ref, "minItems": 2, "maxItems": 2},
+        "name": {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_\-]*$"},
+    },
+}
+
+EVENT = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["at", "block", "value"],
+    "oneOf": [{"required": ["parameter"]}, {"required": ["input"]}],
+    "properties": {
+        "at": _number,
+        "block": {"type": "string"},
+        "parameter": {"type": "string"},
+        "input": {"type": "string"},
+        "value": {},
+    },
+}
+
+RECORD = {
+    "oneOf": [
+        {"const": "all"},
+        {"type": "array", "items": {"type": "string"}},
+        {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {
+                "signals": {"oneOf": [{"const": "all"},
+                                      {"type": "array", "items": {"type": "string"}}]},
+                "every": {"type": "integer", "minimum": 1},
+            },
+        },
+    ],
+}
+
+DIAGRAM = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["time", "blocks"],
+    "properties": {
+        "description": {"type": "string"},
+        "include": {"oneOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}]},
+        "time": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["stop", "step"],
+            "properties": {"start": _number, "stop": _number, "step": _positive},
+        },
+        "algorithm": {"enum": ["gauss-seidel", "jacobi"]},
+        "blocks": {"type": "object", "minProperties": 1, "additionalProperties": BLOCK,
+                   "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}},
+        "connections": {"type": "array", "items": CONNECTION},
+        "bonds": {"type": "array", "items": BOND},
+        "record": RECORD,
+        "events": {"type": "array", "items": EVENT},
+    },
+}
+
+
+def _schema_at(path: tuple) -> dict:
+    """The sub-schema that describes the value at a YAML path (best effort)."""
+    schema: dict = DIAGRAM
+    for key in path:
+        if "properties" in schema and key in schema["properties"]:
+            schema = schema["properties"][key]
+        elif isinstance(key, int) and "items" in schema:
+            schema = schema["items"]
+        elif isinstance(schema.get("additionalProperties"), dict):
+            schema = schema["additionalProperties"]
+        else:
+            return {}
+    return schema
+
+
+def allowed_keys(path: tuple) -> list[str]:
+    """Keys the schema allows in the mapping at ``path``."""
+    return list(_schema_at(path).get("properties", {}))
+
+
+def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple]:
+    """Turn one schema error into (message, suggestion, path of the culprit)."""
+    path = tuple(error.absolute_path)
+    if error.validator == "additionalProperties":
+        allowed = list(error.schema.get("properties", {}))
+        extra = [k for k in error.instance if k not in allowed]
+        key = extra[0] if extra else "?"
+        hint = did_you_mean(key, allowed) or f"allowed keys: {choices(allowed)}"
+        return f"unknown key '{key}'", hint, path + (key,)
+    if error.validator == "required":
+        return error.message.replace("is a required property", "is required here"), None, path
+    if error.validator == "propertyNames":
+        return (f"block name {error.instance!r} is not an identifier",
+                "use letters, digits and underscores, starting with a letter", path)
+    if error.validator in ("exclusiveMinimum", "minimum"):
+        return f"{error.instance!r} must be > 0" if error.validator == "exclusiveMinimum" \
+            else f"{error.instance!r} is below the minimum {error.validator_value}", None, path
+    in_port_ref = path and (path[-1] in ("from", "to") or
+                            (len(path) >= 2 and path[-2] == "between"))
+    if error.validator == "pattern" and in_port_ref:
+        return (f"{error.instance!r} is not a port reference",
+                "write it as BLOCK.PORT, e.g. plant.F or arm.q[0]", path)
+    if error.validator == "enum":
+        hint = did_you_mean(str(error.instance), [str(v) for v in error.validator_value])
+        return (f"{error.instance!r} is not one of {error.validator_value}", hint, path)
+    if error.validator == "oneOf" and path and path[-1] == "record":
+        return ("record must be 'all', a list of signals, or a mapping with "
+                "'signals' and 'every'", None, path)
+    if error.validator == "oneOf" and len(path) == 2 and path[0] == "events":
+        return ("an event sets exactly one of 'parameter' or 'input'", None, path)
+    if error.validator == "type":
+        return (f"expected {error.validator_value}, got {type(error.instance).__name__} "
+                f"{error.instance!r}", None, path)
+    return error.message, None, path
+
+
+def check_schema(doc: LocatedDoc) -> list[Problem]:
+    """Check the structure of a diagram document.
+
+    Returns
+    -------
+    list of Problem
+        One per structural mistake, located; empty when the shape is right.
+    """
+    validator = jsonschema.Draft202012Validator(DIAGRAM)
+    problems = []
+    if not isinstance(doc.data, dict):
+        return [Problem("a diagram must be a mapping with 'time' and 'blocks'",
+                        doc.where(()))]
+    errors = sorted(validator.iter_errors(doc.data), key=lambda e: list(map(str, e.absolute_path)))
+    for error in errors:
+        message, hint, path = _describe(error)
+        problems.append(Problem(message, doc.where(path), path, hint))
+    return problems
+
+
+def block_source_problems(doc: LocatedDoc) -> list[Problem]:
+    """Each block must say exactly what it is: ``type:`` or ``fmu:``."""
+    problems = []
+    for name, spec in (doc.data.get("blocks") or {}).items():
+        if not isinstance(spec, dict):
+            continue
+        given = [k for k in ("type", "fmu") if k in spec]
+        path = ("blocks", name)
+        if not given:
+            problems.append(Problem("block has neither 'type' nor 'fmu'", doc.where(path), path,
+                                    "add 'type: NAME' for a native block or 'fmu: PATH'"))
+        elif len(given) > 1:
+            problems.append(Problem("block has both 'type' and 'fmu'", doc.where(path), path,
+                                    "keep one of them"))
+    return problems
+

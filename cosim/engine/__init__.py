@@ -1,0 +1,1 @@
+"""The engine: plan (resolve once), schedule, the loop and its observers."""

@@ -1,0 +1,147 @@
+"""The fixed-step loop (Python version).
+
+Per base step n, at time t_n:
+
+1. timed events due at n are applied;
+2. output pass, in evaluation order: every block due at n gathers its inputs
+   and computes its outputs at t_n (a block due every k steps holds its
+   outputs in between: zero-order hold);
+3. observers sample ``s`` (recording, power metering);
+4. update pass: every due block advances its state from t_n to t_{n+k}.
+   Jacobi: with the inputs of step 2. Gauss-Seidel: each block gathers its
+   inputs again first, so it sees the new outputs of the blocks updated before
+   it, and a block stepping at the base rate publishes its new outputs at once.
+
+After the last update, steps 1-3 run once more at the stop time. The loop
+does only array work and calls into blocks; faults stop it cleanly with the
+recording up to the last complete sample.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from cosim.engine.observers import PowerMeter, Recorder
+from cosim.engine.plan import Plan
+from cosim.errors import SimulationError
+from cosim.result import Result
+
+#: Recorded rows between two checks for NaN/Inf.
+CHECK_EVERY = 1024
+
+
+def _apply_event(plan: Plan, event) -> None:
+    slot = plan.slots[event.slot]
+    if event.parameter is not None:
+        slot.block.set_parameter(event.parameter, event.value, slot.p)
+    else:
+        plan.s[event.input_index] = event.value
+
+
+def run_plan(plan: Plan) -> Result:
+    """Run a plan from start to stop.
+
+    Returns
+    -------
+    Result
+        With ``status`` ``"ok"``, ``"failed"`` (``error`` says where and when)
+        or ``"interrupted"`` (Ctrl-C); the recording up to the last complete
+        sample is kept in every case.
+    """
+    s = plan.s
+    times = plan.times
+    n_steps = plan.n_steps
+    jacobi = plan.algorithm == "jacobi"
+    recorder = Recorder(plan.record_index, n_steps, plan.record_every)
+    meter = PowerMeter(plan.layout.ports, plan.base_step, n_steps)
+    observers = [recorder.sample] + ([meter.sample] if meter.effort.size else [])
+    order = [plan.slots[i] for g in plan.groups for i in g]
+    # A group of k mutually dependent blocks settles after k output passes.
+    output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
+    # Under Gauss-Seidel a base-rate block publishes outputs right after its update;
+    # if none of them depends on the inputs, the output pass need not recompute them.
+    updates = [(sl, not jacobi and sl.ratio == 1) for sl in order]
+    outputs = [(sl, not jacobi and sl.ratio == 1 and not sl.feedthrough) for sl in output_order]
+    events = list(plan.events)
+    next_event = events[0].step if events else -1
+    status, error = "ok", None
+    current = None
+    n = 0
+    checked = 0
+    wall0 = _time.perf_counter()
+    try:
+        plan.initialize()
+        while True:
+            t = times[n]
+            while n == next_event:
+                event = events.pop(0)
+                current = plan.slots[event.slot]
+                _apply_event(plan, event)
+                next_event = events[0].step if events else -1
+            for sl, skip in outputs:
+                if n % sl.ratio:
+                    continue
+                current = sl
+                sl.gather(s)
+                if not (skip and n):
+                    sl.output(t, sl.u, sl.x, sl.p, sl.y)
+            current = None
+            for observe in observers:
+                observe(n, s)
+            if recorder.rows - checked >= CHECK_EVERY:
+                _check_finite(plan, recorder, checked)
+                checked = recorder.rows
+            if n == n_steps:
+                break
+            for sl, refresh in updates:
+                if n % sl.ratio:
+                    continue
+                current = sl
+                if not jacobi:
+                    sl.gather(s)
+                h = times[min(n + sl.ratio, n_steps)] - t
+                sl.update(t, h, sl.u, sl.x, sl.p)
+                if refresh:
+                    sl.output(times[n + 1], sl.u, sl.x, sl.p, sl.y)
+            current = None
+            n += 1
+        _check_finite(plan, recorder, checked)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        error = SimulationError("interrupted by the user (Ctrl-C)",
+                                current.block.name if current else None, float(times[n]), n)
+    except _NonFinite as bad:
+        status, error = "failed", bad.error
+        recorder.truncate(bad.row)
+    except Exception as exc:  # a block or an FMU failed: stop cleanly, say where
+        status = "failed"
+        error = SimulationError(f"{type(exc).__name__}: {exc}",
+                                current.block.name if current else None, float(times[n]), n)
+        error.__cause__ = exc
+    wall = _time.perf_counter() - wall0
+    return Result(plan, recorder, meter, status, error, wall, n)
+
+
+class _NonFiniteError(SimulationError):
+    """A NaN or Inf appeared on a signal."""
+
+
+class _NonFinite(Exception):
+    def __init__(self, error: SimulationError, row: int):
+        self.error = error
+        self.row = row
+
+
+def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
+    bad = recorder.first_non_finite(begin)
+    if bad is None:
+        return
+    row, col = bad
+    step = int(recorder.steps[row])
+    name = plan.record_columns[col]
+    value = recorder.data[row, col]
+    error = _NonFiniteError(f"signal {name} became {value} (not finite)",
+                            name.split(".")[0], float(plan.times[step]), step)
+    raise _NonFinite(error, row)

@@ -1,0 +1,366 @@
+"""The plan: everything a run needs, resolved once, in arrays the plan owns.
+
+Building a plan instantiates every block (building FMUs from source where
+needed), lays out all signals in one float64 vector, resolves connections,
+bonds, power ports, events and the recording to index arrays, orders the
+blocks from the feedthrough graph and computes each block's rate. Nothing is
+looked up by name afterwards. Every problem found is reported at once, located
+in the YAML.
+
+Arrays owned by the plan (each block gets views):
+
+``s``  all outputs, then all inputs [mixed units]
+``x``  all block states
+``p``  all numeric block parameters
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.block import Block, BlockConfigError
+from cosim.blocks.registry import UnknownBlockType, block_type
+from cosim.diagram.model import Diagram
+from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
+from cosim.engine.signals import SelectionError, parse_ref, select
+from cosim.engine.wiring import Layout, Wiring, build_layout
+from cosim.errors import (CosimError, DiagramError, Problem, ProblemCollector, choices,
+                          did_you_mean)
+
+
+@dataclass
+class Slot:
+    """One block as the loop sees it: its functions, views, inputs and rate."""
+
+    index: int
+    block: Block
+    output: object
+    update: object
+    u: np.ndarray
+    x: np.ndarray
+    p: np.ndarray
+    y: np.ndarray
+    src: np.ndarray    # s indices feeding this block's inputs
+    dst: np.ndarray    # s indices of those inputs
+    gain: np.ndarray
+    unit_gain: bool
+    buffer: np.ndarray
+    ratio: int         # block step / base step
+    feedthrough: bool  # whether any output depends directly on an input
+
+    def gather(self, s: np.ndarray) -> None:
+        """Copy the connected sources into this block's inputs."""
+        if self.src.size:
+            np.take(s, self.src, out=self.buffer)
+            if not self.unit_gain:
+                self.buffer *= self.gain
+            s[self.dst] = self.buffer
+
+
+@dataclass
+class Event:
+    """A resolved timed event: at base step ``step`` set a parameter or an input."""
+
+    step: int
+    time: float
+    slot: int
+    parameter: str | None
+    input_index: np.ndarray | None
+    value: object
+    label: str
+
+
+class Plan:
+    """A diagram resolved for running.
+
+    Parameters
+    ----------
+    diagram : Diagram
+    stop_time : float, optional
+        Overrides ``time.stop`` [s].
+    algorithm : {"gauss-seidel", "jacobi"}, optional
+        Overrides the diagram's ``algorithm``.
+
+    Raises
+    ------
+    DiagramError
+        With every problem found.
+    """
+
+    def __init__(self, diagram: Diagram, stop_time: float | None = None,
+                 algorithm: str | None = None):
+        self.diagram = diagram
+        self.algorithm = algorithm or diagram.algorithm
+        if self.algorithm not in ("gauss-seidel", "jacobi"):
+            raise DiagramError(Problem(f"unknown algorithm {self.algorithm!r}",
+                                       suggestion="use gauss-seidel or jacobi"))
+        self.blocks: list[Block] = []
+        self.slots: list[Slot] = []
+        problems = ProblemCollector()
+        try:
+            self._timing(stop_time, problems)
+            self._instantiate(problems)
+            layout = build_layout(self.blocks)
+            self.layout = layout
+            wiring = Wiring(diagram, layout, problems, self.block_paths)
+            wiring.meter_ports()
+            for spec in diagram.connections:
+                wiring.connect(spec, self.failed)
+            for spec in diagram.bonds:
+                wiring.bond(spec, self.failed)
+            wiring.check_required()
+            self._schedule(layout, problems)
+            self._resolve_events(layout, problems)
+            self._resolve_record(layout, problems)
+            problems.raise_if_any()
+            self._allocate(layout)
+        except BaseException:
+            self.close()
+            raise
+
+    # ----------------------------------------------------------------- time
+    def _timing(self, stop_time, problems: ProblemCollector) -> None:
+        t = self.diagram.time
+        self.start, self.base_step = t.start, t.step
+        self.stop = t.stop if stop_time is None else float(stop_time)
+        n = (self.stop - self.start) / self.base_step
+        if self.stop <= self.start:
+            raise DiagramError(Problem(f"stop time {self.stop} is not after the start time "
+                                       f"{self.start}", self.diagram.where(("time", "stop")),
+                                       ("time", "stop")))
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise DiagramError(Problem(
+                f"the run length {self.stop - self.start} s is not an integer multiple of the "
+                f"base step {self.base_step} s", self.diagram.where(("time", "stop")),
+                ("time", "stop"), f"use stop = {self.start + math.ceil(n) * self.base_step:g}"))
+        self.n_steps = int(round(n))
+        # start + n h, as fmpy computes its communication points.
+        self.times = self.start + np.arange(self.n_steps + 1) * self.base_step
+
+    # ----------------------------------------------------------------- blocks
+    def _instantiate(self, problems: ProblemCollector) -> None:
+        self.block_paths: dict[str, tuple] = {}
+        self.failed: set[str] = set()
+        for spec in self.diagram.blocks:
+            self.block_paths[spec.name] = spec.path
+            step = spec.step if spec.step is not None else self.base_step
+            try:
+                if spec.fmu is not None:
+                    from cosim.fmu.block import FmuBlock  # fmpy only when an FMU is used
+                    block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
+                                     spec.fmi_type, spec.substeps, spec.energy.get("stored"),
+                                     spec.energy.get("dissipated"))
+                else:
+                    cls = block_type(spec.type)
+                    if spec.ports:
+                        raise BlockConfigError("'ports:' declares power ports of FMUs; native "
+                                               f"block type {spec.type} declares its own",
+                                               None, "remove 'ports:'")
+                    block = cls(spec.name, spec.parameters, step)
+            except UnknownBlockType as exc:
+                self.failed.add(spec.name)
+                problems.add(str(exc), self.diagram.where(spec.path + ("type",)),
+                             spec.path + ("type",), exc.suggestion)
+                continue
+            except BlockConfigError as exc:
+                self.failed.add(spec.name)
+                path = spec.path + (("parameters", exc.parameter) if exc.parameter else ())
+                if exc.parameter and exc.parameter not in spec.parameters:
+                    path = spec.path + ("parameters",) if spec.parameters else spec.path
+                problems.add(str(exc), self.diagram.where(path), path, exc.suggestion)
+                continue
+            except (CosimError, OSError) as exc:
+                self.failed.add(spec.name)
+                path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
+                problems.add(str(exc), self.diagram.where(path), path,
+                             getattr(exc, "suggestion", None))
+                continue
+            block.rate_ratio = int(round(step / self.base_step))
+            self.blocks.append(block)
+
+    # ----------------------------------------------------------------- order
+    def _schedule(self, layout: Layout, problems: ProblemCollector) -> None:
+        feedthrough = [{s.name: s.feedthrough for s in b.output_signals} for b in self.blocks]
+        try:
+            find_algebraic_loop(layout.names, feedthrough, layout.edges)
+        except AlgebraicLoop as loop:
+            blocks = sorted({p.split(".")[0] for p in loop.ports})
+            problems.add(f"algebraic loop through {', '.join(blocks)}: {loop}",
+                         self.diagram.where(("connections",)), ("connections",),
+                         "break it with a block without direct feedthrough (a delay, an "
+                         "integrator, a filter) or step one block at a slower rate")
+            self.groups = [[i] for i in range(len(self.blocks))]
+            return
+        self.groups = evaluation_order(len(self.blocks), feedthrough, layout.edges)
+
+    # ----------------------------------------------------------------- events
+    def _resolve_events(self, layout: Layout, problems: ProblemCollector) -> None:
+        self.events: list[Event] = []
+        index = {n: i for i, n in enumerate(layout.names)}
+        for spec in self.diagram.events:
+            where = self.diagram.where(spec.path)
+            if spec.block not in index:
+                if spec.block not in self.failed:
+                    problems.add(f"event names unknown block '{spec.block}'", where,
+                                 spec.path + ("block",), did_you_mean(spec.block, index))
+                continue
+            if not self.start <= spec.at <= self.stop:
+                problems.add(f"event time {spec.at} s is outside the run "
+                             f"[{self.start}, {self.stop}] s", where, spec.path + ("at",))
+                continue
+            b = index[spec.block]
+            block = self.blocks[b]
+            step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
+            if spec.parameter is not None:
+                names = [p.name for p in block.parameters]
+                if spec.parameter not in names:
+                    problems.add(f"block '{spec.block}' has no parameter '{spec.parameter}'",
+                                 where, spec.path + ("parameter",),
+                                 did_you_mean(spec.parameter, names)
+                                 or f"its parameters: {choices(names)}")
+                    continue
+                param = next(p for p in block.parameters if p.name == spec.parameter)
+                if not param.tunable:
+                    problems.add(f"parameter '{spec.parameter}' of '{spec.block}' cannot "
+                                 "change during a run", where, spec.path + ("parameter",))
+                    continue
+                self.events.append(Event(step, spec.at, b, spec.parameter, None, spec.value,
+                                         f"{spec.block}.{spec.parameter}"))
+                continue
+            ref = parse_ref(f"{spec.block}.{spec.input}", layout.signals[b])
+            slot = layout.signals[b].get(ref.port)
+            if slot is None or slot.direction != "in":
+                inputs = [s.name for s in block.input_signals]
+                problems.add(f"block '{spec.block}' has no input '{spec.input}'", where,
+                             spec.path + ("input",), did_you_mean(spec.input, inputs)
+                             or f"its inputs: {choices(inputs)}")
+                continue
+            try:
+                idx = np.array([slot.start + i for i in select(ref.selection, slot.size)])
+            except SelectionError as exc:
+                problems.add(str(exc), where, spec.path + ("input",))
+                continue
+            driven = [i for i in idx if int(i) in layout.sources]
+            if driven:
+                problems.add(f"input {spec.block}.{spec.input} is connected; an event sets "
+                             "unconnected inputs only", where, spec.path + ("input",),
+                             "drive it from a Step block instead")
+                continue
+            value = np.atleast_1d(np.asarray(spec.value, dtype=float))
+            if value.size not in (1, idx.size):
+                problems.add(f"event value has {value.size} elements, the input "
+                             f"{idx.size}", where, spec.path + ("value",))
+                continue
+            self.events.append(Event(step, spec.at, b, None, idx, value,
+                                     f"{spec.block}.{spec.input}"))
+        self.events.sort(key=lambda e: (e.step, e.time))
+
+    # ----------------------------------------------------------------- recording
+    def _resolve_record(self, layout: Layout, problems: ProblemCollector) -> None:
+        rec = self.diagram.record
+        self.record_every = rec.every
+        columns = layout.columns()
+        if rec.signals is None:
+            self.record_index = np.arange(layout.size)
+        else:
+            chosen: list[int] = []
+            index = {n: i for i, n in enumerate(layout.names)}
+            for k, text in enumerate(rec.signals):
+                path = rec.path + (k,)
+                ref = parse_ref(text)
+                if ref.block not in index:
+                    if ref.block not in self.failed:
+                        problems.add(f"record names unknown block '{ref.block}'",
+                                     self.diagram.where(path), path,
+                                     did_you_mean(ref.block, index))
+                    continue
+                b = index[ref.block]
+                if not ref.port:  # a whole block
+                    for slot in layout.signals[b].values():
+                        chosen.extend(range(slot.start, slot.start + slot.size))
+                    continue
+                ref = parse_ref(text, layout.signals[b])
+                slot = layout.signals[b].get(ref.port)
+                if slot is None:
+                    problems.add(f"block '{ref.block}' has no signal '{ref.port}' to record",
+                                 self.diagram.where(path), path,
+                                 did_you_mean(ref.port, layout.signals[b]))
+                    continue
+                try:
+                    chosen.extend(slot.start + i for i in select(ref.selection, slot.size))
+                except SelectionError as exc:
+                    problems.add(str(exc), self.diagram.where(path), path)
+            self.record_index = np.array(sorted(set(chosen)), dtype=np.intp)
+        self.record_columns = [columns[i] for i in self.record_index]
+
+    # ----------------------------------------------------------------- memory
+    def _allocate(self, layout: Layout) -> None:
+        self.s = np.zeros(layout.size)
+        n_states = [b.num_states() for b in self.blocks]
+        self.x = np.zeros(sum(n_states))
+        p_parts = [b.parameter_vector() for b in self.blocks]
+        self.p = np.concatenate(p_parts) if p_parts else np.zeros(0)
+        ny = layout.n_outputs
+        x_at = p_at = 0
+        by_block: dict[int, list] = {i: [] for i in range(len(self.blocks))}
+        for dst, (src, gain, _) in sorted(layout.sources.items()):
+            by_block[_owner(layout, dst)].append((src, dst, gain))
+        for i, block in enumerate(self.blocks):
+            ny_b = sum(s.size for s in block.output_signals)
+            nu_b = sum(s.size for s in block.input_signals)
+            y = self.s[layout.y_offset[i]:layout.y_offset[i] + ny_b]
+            u = self.s[ny + layout.u_offset[i]:ny + layout.u_offset[i] + nu_b]
+            x = self.x[x_at:x_at + n_states[i]]
+            p = self.p[p_at:p_at + p_parts[i].size]
+            x_at += n_states[i]
+            p_at += p_parts[i].size
+            pos = 0
+            for sig in block.input_signals:
+                if sig.default is not None:
+                    u[pos:pos + sig.size] = sig.default
+                pos += sig.size
+            x[:] = block.initial_state()
+            p[:] = p_parts[i]
+            wires = by_block[i]
+            gain = np.array([w[2] for w in wires])
+            self.slots.append(Slot(
+                i, block, block.output, block.update, u, x, p, y,
+                np.array([w[0] for w in wires], dtype=np.intp),
+                np.array([w[1] for w in wires], dtype=np.intp), gain,
+                bool(np.all(gain == 1.0)), np.zeros(len(wires)), block.rate_ratio,
+                any(s.feedthrough for s in block.output_signals)))
+        for slot in self.slots:
+            slot.block.bind(slot.u, slot.x, slot.p, slot.y)
+
+    def initialize(self) -> None:
+        """Initialise every block at the start time (FMUs leave initialization mode)."""
+        for slot in self.slots:
+            slot.block.initialize(self.start, self.stop, slot.u, slot.x, slot.p)
+
+    def close(self) -> None:
+        """Free every block's resources; safe to call twice."""
+        for block in self.blocks:
+            try:
+                block.close()
+            except Exception:  # closing must never mask the error that led here
+                pass
+        self.blocks = []
+
+    # ----------------------------------------------------------------- summary
+    @property
+    def order(self) -> list[str]:
+        """Block names in evaluation order."""
+        return [self.blocks[i].name for g in self.groups for i in g]
+
+
+def _owner(layout: Layout, s_index: int) -> int:
+    """The block whose input holds ``s`` element ``s_index``."""
+    local = s_index - layout.n_outputs
+    owner = 0
+    for i, off in enumerate(layout.u_offset):
+        if off <= local:
+            owner = i
+    return owner

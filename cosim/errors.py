@@ -1,0 +1,155 @@
+"""Errors that tell the user where the problem is and what to do about it.
+
+Every mistake in a diagram becomes a :class:`DiagramError` that carries one or
+more :class:`Problem` entries, each naming the file, line, YAML path, what was
+wrong and, where one exists, a suggestion. Faults while the loop runs become a
+:class:`SimulationError` naming the block, the time and the step.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where a value of a diagram came from.
+
+    Attributes
+    ----------
+    file : str
+        Path of the YAML file, or ``"--set"`` for a command-line override.
+    line : int
+        1-based line number (0 when unknown).
+    column : int
+        1-based column number (0 when unknown).
+    """
+
+    file: str
+    line: int = 0
+    column: int = 0
+
+    def __str__(self) -> str:
+        if self.line:
+            return f"{self.file}:{self.line}:{self.column}"
+        return self.file
+
+
+def format_path(path: Sequence[str | int]) -> str:
+    """Render a YAML path such as ``("blocks", "plant", "step")`` as ``blocks.plant.step``."""
+    text = ""
+    for key in path:
+        if isinstance(key, int):
+            text += f"[{key}]"
+        else:
+            text += ("." if text else "") + str(key)
+    return text or "<top level>"
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
+    """Return a 'did you mean' suggestion for a misspelt name, or None."""
+    candidates = [str(c) for c in candidates]
+    close = difflib.get_close_matches(str(word), candidates, n=1, cutoff=0.6)
+    if close:
+        return f"did you mean '{close[0]}'?"
+    return None
+
+
+def choices(candidates: Iterable[str], limit: int = 12) -> str:
+    """A short human list of allowed names."""
+    names = sorted(str(c) for c in candidates)
+    if not names:
+        return "(none)"
+    shown = ", ".join(names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One mistake in a diagram."""
+
+    message: str
+    location: Location | None = None
+    path: tuple = ()
+    suggestion: str | None = None
+
+    def __str__(self) -> str:
+        where = f"{self.location}: " if self.location else ""
+        at = f"{format_path(self.path)}: " if self.path else ""
+        hint = f" ({self.suggestion})" if self.suggestion else ""
+        return f"{where}{at}{self.message}{hint}"
+
+
+class CosimError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class DiagramError(CosimError):
+    """A diagram (YAML, overrides, ports, connections) is not valid.
+
+    Parameters
+    ----------
+    problems : list of Problem
+        Everything found wrong, in the order found.
+    """
+
+    def __init__(self, problems: Problem | Sequence[Problem]):
+        if isinstance(problems, Problem):
+            problems = [problems]
+        self.problems = list(problems)
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        if len(self.problems) == 1:
+            return str(self.problems[0])
+        lines = [f"{len(self.problems)} problems in the diagram:"]
+        lines += [f"  - {p}" for p in self.problems]
+        return "\n".join(lines)
+
+
+class ProblemCollector:
+    """Gathers problems so that validation reports all of them at once."""
+
+    def __init__(self) -> None:
+        self.problems: list[Problem] = []
+
+    def add(self, message: str, location: Location | None = None, path: tuple = (),
+            suggestion: str | None = None) -> None:
+        self.problems.append(Problem(message, location, tuple(path), suggestion))
+
+    def extend(self, error: DiagramError) -> None:
+        self.problems.extend(error.problems)
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise DiagramError(self.problems)
+
+
+class FmuError(CosimError):
+    """An FMU could not be loaded, built or called."""
+
+
+class SimulationError(CosimError):
+    """A fault while the loop ran.
+
+    Attributes
+    ----------
+    block : str or None
+        Name of the block where it happened.
+    time : float
+        Simulation time of the fault [s].
+    step : int
+        Index of the base step in which it happened.
+    reason : str
+        What went wrong.
+    """
+
+    def __init__(self, reason: str, block: str | None, time: float, step: int):
+        self.reason = reason
+        self.block = block
+        self.time = time
+        self.step = step
+        where = f"block '{block}'" if block else "the loop"
+        super().__init__(f"{where} at t = {time:.9g} s (step {step}): {reason}")

@@ -1,0 +1,249 @@
+"""An FMU as a block: ports, units, start values and parameters from modelDescription.xml.
+
+Every FMU variable of causality input or output becomes a scalar signal of the
+same name; parameters become block parameters. Real signals come first in
+each direction so that fmi*GetReal writes straight into the plan's output
+array and fmi*SetReal reads straight from its input array; Integer and
+Boolean values go through small typed buffers.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+
+import numpy as np
+from fmpy import extract
+
+from cosim.block import Block, BlockConfigError
+from cosim.errors import FmuError
+from cosim.fmu.build import resolve_fmu
+from cosim.fmu.description import FmuInterface, read_interface
+from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange, pointer, vr_array
+from cosim.fmu.fmi3 import SUPPORTED_TYPES, Fmi3CoSimulation
+from cosim.ports import Parameter, PowerPort, Signal
+
+_ORDER = {"Real": 0, "Integer": 1, "Boolean": 2}
+
+
+@dataclass
+class _Channel:
+    """Values of one FMI type moving in one direction, bound to plan memory."""
+
+    kind: str
+    vrs: object
+    n: int
+    start: int  # offset of the first value in the block's u or y view
+    buffer: np.ndarray | None = None
+    ptr: object = None
+
+
+class FmuBlock(Block):
+    """A block whose behaviour is an FMU.
+
+    Parameters
+    ----------
+    name : str
+        Instance name.
+    path : str or Path
+        A ``.fmu`` file or a source-FMU directory (built and cached on first use).
+    parameters : dict, optional
+        Values for FMU parameters by variable name.
+    step : float, optional
+        Communication step [s].
+    ports : dict, optional
+        Power ports: ``{name: {"kind": ..., "effort": var or [vars], "flow": ...,
+        "energy": var}}``.
+    fmi_type : {"CoSimulation", "ModelExchange"}, optional
+        Which interface to use when the FMU offers both (default CoSimulation).
+    substeps : int
+        RK4 steps per communication step for model exchange.
+    stored_energy, dissipated_energy : str, optional
+        Output variables carrying the stored and dissipated energy [J].
+    """
+
+    type_name = "FMU"
+
+    def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
+                 substeps=1, stored_energy=None, dissipated_energy=None):
+        self.fmu_path = resolve_fmu(path)
+        self.iface: FmuInterface = read_interface(self.fmu_path)
+        self.fmi_type = self._choose_interface(fmi_type)
+        self.substeps = int(substeps)
+        self._check_types()
+        self.stored_energy = stored_energy
+        self.dissipated_energy = dissipated_energy
+        self._port_specs = dict(ports or {})
+        by_kind = lambda v: _ORDER[v.kind]  # noqa: E731
+        self._in_vars = sorted(self.iface.inputs, key=by_kind)
+        self._out_vars = sorted(self.iface.outputs, key=by_kind)
+        self.inputs = tuple(
+            Signal(v.name, 1, v.unit, v.start if v.start is not None else 0.0, False,
+                   v.description, v.kind) for v in self._in_vars)
+        self.outputs = tuple(
+            Signal(v.name, 1, v.unit, None, self.iface.feedthrough.get(v.name, ()),
+                   v.description, v.kind) for v in self._out_vars)
+        kinds = {"Real": "float", "Integer": "int", "Boolean": "bool"}
+        self.parameters = tuple(
+            Parameter(v.name, v.start if v.start is not None else 0.0, v.unit, v.description,
+                      kinds[v.kind], v.variability == "tunable") for v in self.iface.parameters)
+        self.given = dict(parameters or {})
+        self.instance = None
+        self._unzip_dir = None
+        super().__init__(name, parameters, step)
+
+    # ----------------------------------------------------------------- declarations
+    def _choose_interface(self, wanted: str | None) -> str:
+        offered = list(self.iface.model_identifiers)
+        if self.iface.fmi_version.startswith("3") and "ModelExchange" in offered \
+                and wanted == "ModelExchange":
+            raise FmuError("FMI 3.0 model exchange is not supported; use its co-simulation "
+                           "interface")
+        if wanted is None:
+            wanted = "CoSimulation" if "CoSimulation" in offered else "ModelExchange"
+        if wanted not in offered:
+            raise BlockConfigError(f"{self.fmu_path.name} has no {wanted} interface "
+                                   f"(it offers {', '.join(offered) or 'none'})", None,
+                                   f"set fmi_type to {offered[0]}" if offered else None)
+        return wanted
+
+    def _check_types(self) -> None:
+        if not self.iface.fmi_version.startswith("3"):
+            return
+        for v in self.iface.inputs + self.iface.outputs + self.iface.parameters:
+            if v.fmi_type not in SUPPORTED_TYPES:
+                raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI 3 type "
+                               f"{v.fmi_type}; cosim exchanges {', '.join(SUPPORTED_TYPES)}")
+
+    def declared_power_ports(self) -> tuple[PowerPort, ...]:
+        ports = []
+        for name, spec in self._port_specs.items():
+            elements = {}
+            for role in ("effort", "flow"):
+                names = spec[role] if isinstance(spec[role], list) else [spec[role]]
+                elements[role] = tuple((n, 0) for n in names)
+            ports.append(PowerPort(name, spec["kind"], elements["effort"], elements["flow"],
+                                   spec.get("energy")))
+        return tuple(ports)
+
+    def num_states(self) -> int:
+        return self.iface.n_states if self.fmi_type == "ModelExchange" else 0
+
+    # ----------------------------------------------------------------- binding
+    def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
+        """Instantiate the FMU and resolve value references and pointers to plan memory."""
+        self._unzip_dir = extract(str(self.fmu_path))
+        version3 = self.iface.fmi_version.startswith("3")
+        if version3:
+            self.instance = Fmi3CoSimulation(self.iface, self._unzip_dir, self.name)
+        elif self.fmi_type == "CoSimulation":
+            self.instance = Fmi2CoSimulation(self.iface, self._unzip_dir, self.name)
+        else:
+            self.instance = Fmi2ModelExchange(self.iface, self._unzip_dir, self.name,
+                                              self.substeps)
+        self._u, self._y, self._x = u, y, x
+        self._x_ptr = pointer(x) if x.size else None
+        self._in = self._channels(self._in_vars, u)
+        self._out = self._channels(self._out_vars, y)
+        self._in_real = self._in[0] if self._in and self._in[0].kind == "Real" else None
+        self._in_other = [c for c in self._in if c.kind != "Real"]
+        self._out_real = self._out[0] if self._out and self._out[0].kind == "Real" else None
+        self._out_other = [c for c in self._out if c.kind != "Real"]
+
+    def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
+        inst = self.instance
+        channels, offset = [], 0
+        for kind in ("Real", "Integer", "Boolean"):
+            vs = [v for v in variables if v.kind == kind]
+            if not vs:
+                continue
+            ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset)
+            if kind == "Real":
+                ch.ptr = pointer(view[offset:offset + len(vs)])
+            else:
+                dtype = inst.int_dtype if kind == "Integer" else inst.bool_dtype
+                ctype = inst.int_ctype if kind == "Integer" else inst.bool_ctype
+                ch.buffer = np.zeros(len(vs), dtype=dtype)
+                ch.ptr = pointer(ch.buffer, ctype)
+            channels.append(ch)
+            offset += len(vs)
+        return channels
+
+    def initialize(self, t0: float, t_stop: float, u: np.ndarray, x: np.ndarray,
+                   p: np.ndarray) -> None:
+        inst = self.instance
+        for name, value in self.given.items():
+            self._set_variable(self.iface.variable(name), value)
+        self._set_inputs()
+        inst.enter_initialization(t0, t_stop)
+        self._set_inputs()
+        inst.exit_initialization()
+        if self.fmi_type == "ModelExchange" and x.size:
+            inst.read_states(x)
+
+    def _set_variable(self, var, value) -> None:
+        inst = self.instance
+        vrs = vr_array([var.vr])
+        if var.kind == "Real":
+            buf = np.array([float(value)])
+            inst.set_real(vrs, 1, pointer(buf))
+        elif var.kind == "Integer":
+            buf = np.array([int(value)], dtype=inst.int_dtype)
+            inst.set_int(vrs, 1, pointer(buf, inst.int_ctype))
+        else:
+            buf = np.array([bool(value)], dtype=inst.bool_dtype)
+            inst.set_bool(vrs, 1, pointer(buf, inst.bool_ctype))
+
+    # ----------------------------------------------------------------- the loop
+    def _set_inputs(self) -> None:
+        inst = self.instance
+        ch = self._in_real
+        if ch is not None:
+            inst.set_real(ch.vrs, ch.n, ch.ptr)
+        for ch in self._in_other:
+            ch.buffer[:] = self._u[ch.start:ch.start + ch.n]
+            (inst.set_int if ch.kind == "Integer" else inst.set_bool)(ch.vrs, ch.n, ch.ptr)
+
+    def output(self, t, u, x, p, y) -> None:
+        """Set the inputs, then read the outputs at time ``t`` [s]."""
+        inst = self.instance
+        if self.fmi_type == "ModelExchange":
+            inst.prepare_output(t, self._x_ptr)
+        self._set_inputs()
+        ch = self._out_real
+        if ch is not None:
+            inst.get_real(ch.vrs, ch.n, ch.ptr)
+        for ch in self._out_other:
+            (inst.get_int if ch.kind == "Integer" else inst.get_bool)(ch.vrs, ch.n, ch.ptr)
+            y[ch.start:ch.start + ch.n] = ch.buffer
+
+    def update(self, t, h, u, x, p) -> None:
+        """Advance the FMU from ``t`` to ``t + h`` [s] with the inputs held."""
+        self._set_inputs()
+        if self.fmi_type == "ModelExchange":
+            self.instance.integrate(t, h, x, self._x_ptr)
+        else:
+            self.instance.do_step(t, h)
+
+    def set_parameter(self, name, value, p) -> None:
+        spec = self._parameter_spec(name)
+        if not spec.tunable:
+            raise BlockConfigError(
+                f"parameter '{name}' of {self.fmu_path.name} is not tunable: FMI forbids "
+                "changing it after initialization", name)
+        self._set_variable(self.iface.variable(name), value)
+        super().set_parameter(name, value, p)
+
+    def close(self) -> None:
+        if self.instance is not None:
+            try:
+                self.instance.free()
+            finally:
+                self.instance = None
+        if self._unzip_dir:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir = None
+
+    @property
+    def log(self):
+        return self.instance.log if self.instance else None

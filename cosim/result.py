@@ -1,0 +1,157 @@
+"""What a run leaves behind: the time series, port energies, status, and the files.
+
+``result.df`` is a pandas DataFrame with a ``time`` column [s] and one column
+per recorded signal element. ``result.save(DIR)`` writes
+``DIR/timeseries.parquet`` (or ``.csv``) and ``DIR/run.json``, each atomically
+(temporary file, then rename), so a crash never leaves a file that looks
+complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import tempfile
+from contextlib import contextmanager
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+
+@contextmanager
+def atomic_path(target: Path):
+    """Yield a temporary path next to ``target``; rename it onto ``target`` on success."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _versions() -> dict:
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for name in ("cosim", "fmpy", "numpy", "scipy", "pandas", "control"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+class Result:
+    """The outcome of a run.
+
+    Attributes
+    ----------
+    status : {"ok", "failed", "interrupted"}
+    error : SimulationError or None
+        Where and when the run stopped, if it did not finish.
+    wall_time : float
+        Seconds spent in the loop.
+    steps : int
+        Base steps completed.
+    port_energy : dict
+        ``"block.port"`` -> sampled energy into the block through that port [J].
+    """
+
+    def __init__(self, plan, recorder, meter, status, error, wall_time, steps):
+        self.status = status
+        self.error = error
+        self.wall_time = wall_time
+        self.steps = steps
+        self.columns = list(plan.record_columns)
+        self.times = plan.times[recorder.steps[:recorder.rows]]
+        self.data = recorder.data[:recorder.rows]
+        names = plan.layout.names
+        self.port_energy = {f"{names[p.block]}.{p.name}": float(e)
+                            for p, e in zip(plan.layout.ports, meter.energy)}
+        self.bonds = [(b.name, [f"{names[plan.layout.ports[i].block]}."
+                                f"{plan.layout.ports[i].name}" for i in b.ports])
+                      for b in plan.layout.bonds]
+        self.order = plan.order
+        self.algorithm = plan.algorithm
+        self.base_step = plan.base_step
+        self.start, self.stop = plan.start, plan.stop
+        self.diagram_digest = plan.diagram.digest()
+        self.overrides = dict(plan.diagram.overrides)
+        self.source = str(plan.diagram.source) if plan.diagram.source else None
+        self._df = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def df(self) -> pd.DataFrame:
+        """The recorded time series (``time`` [s] first)."""
+        if self._df is None:
+            frame = pd.DataFrame(self.data, columns=self.columns, copy=False)
+            frame.insert(0, "time", self.times)
+            self._df = frame
+        return self._df
+
+    def __getitem__(self, column: str) -> np.ndarray:
+        """The samples of one recorded column."""
+        return self.data[:, self.columns.index(column)]
+
+    def run_info(self) -> dict:
+        """The content of ``run.json``."""
+        return {
+            "status": self.status,
+            "error": str(self.error) if self.error else None,
+            "error_at": ({"block": self.error.block, "time_s": self.error.time,
+                          "step": self.error.step} if self.error else None),
+            "diagram": self.source,
+            "diagram_sha256": self.diagram_digest,
+            "overrides": {k: v if isinstance(v, (int, float, str, bool, list)) else str(v)
+                          for k, v in self.overrides.items()},
+            "time": {"start": self.start, "stop": self.stop, "step": self.base_step},
+            "algorithm": self.algorithm,
+            "evaluation_order": self.order,
+            "steps": self.steps,
+            "samples": int(self.data.shape[0]),
+            "wall_time_s": self.wall_time,
+            "port_energy_J": self.port_energy,
+            "bonds": {name: ports for name, ports in self.bonds},
+            "versions": _versions(),
+        }
+
+    def save(self, directory: str | Path, fmt: str = "parquet") -> Path:
+        """Write the time series and ``run.json`` into ``directory``.
+
+        Parameters
+        ----------
+        directory : str or Path
+            Created if needed.
+        fmt : {"parquet", "csv"}
+
+        Returns
+        -------
+        Path
+            The directory.
+        """
+        directory = Path(directory)
+        if fmt not in ("parquet", "csv"):
+            raise ValueError(f"unknown format {fmt!r}: use parquet or csv")
+        series = directory / f"timeseries.{fmt}"
+        with atomic_path(series) as tmp:
+            if fmt == "parquet":
+                self.df.to_parquet(tmp, index=False)
+            else:
+                self.df.to_csv(tmp, index=False, float_format="%.17g")
+        with atomic_path(directory / "run.json") as tmp:
+            tmp.write_text(json.dumps(self.run_info(), indent=2) + "\n")
+        return directory
+
+    def __repr__(self) -> str:
+        return (f"<Result {self.status}: {self.steps} steps, {self.data.shape[0]} samples x "
+                f"{len(self.columns)} signals, {self.wall_time:.3f} s>")
