@@ -9,6 +9,7 @@ Boolean values go through small typed buffers.
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ class _Channel:
     vrs: object
     n: int
     start: int  # offset of the first value in the block's u or y view
+    names: frozenset = frozenset()
     buffer: np.ndarray | None = None
     ptr: object = None
 
@@ -133,22 +135,23 @@ class FmuBlock(Block):
     def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
         self._unzip_dir = extract(str(self.fmu_path))
-        version3 = self.iface.fmi_version.startswith("3")
-        if version3:
+        if self.iface.fmi_version.startswith("3"):
             self.instance = Fmi3CoSimulation(self.iface, self._unzip_dir, self.name)
         elif self.fmi_type == "CoSimulation":
             self.instance = Fmi2CoSimulation(self.iface, self._unzip_dir, self.name)
         else:
             self.instance = Fmi2ModelExchange(self.iface, self._unzip_dir, self.name,
                                               self.substeps)
-        self._u, self._y, self._x = u, y, x
+        self._u = u
         self._x_ptr = pointer(x) if x.size else None
-        self._in = self._channels(self._in_vars, u)
-        self._out = self._channels(self._out_vars, y)
-        self._in_real = self._in[0] if self._in and self._in[0].kind == "Real" else None
-        self._in_other = [c for c in self._in if c.kind != "Real"]
-        self._out_real = self._out[0] if self._out and self._out[0].kind == "Real" else None
-        self._out_other = [c for c in self._out if c.kind != "Real"]
+        self._model_exchange = self.fmi_type == "ModelExchange"
+        inst = self.instance
+        self._writes = [(inst.setter(ch.kind), ch) for ch in self._channels(self._in_vars, u)]
+        # Real outputs are read in one call; Integer and Boolean ones only if used.
+        self._reads = [(inst.getter(ch.kind), ch) for ch in self._channels(self._out_vars, y)
+                       if ch.kind == "Real" or ch.names & self.live_outputs]
+        # Inputs nobody drives keep their start values: set once, not every step.
+        self._inputs_change = bool(self.live_inputs)
 
     def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
         inst = self.instance
@@ -157,7 +160,8 @@ class FmuBlock(Block):
             vs = [v for v in variables if v.kind == kind]
             if not vs:
                 continue
-            ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset)
+            ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
+                          names=frozenset(v.name for v in vs))
             if kind == "Real":
                 ch.ptr = pointer(view[offset:offset + len(vs)])
             else:
@@ -178,49 +182,41 @@ class FmuBlock(Block):
         inst.enter_initialization(t0, t_stop)
         self._set_inputs()
         inst.exit_initialization()
-        if self.fmi_type == "ModelExchange" and x.size:
+        if self._model_exchange and x.size:
             inst.read_states(x)
 
     def _set_variable(self, var, value) -> None:
         inst = self.instance
-        vrs = vr_array([var.vr])
-        if var.kind == "Real":
-            buf = np.array([float(value)])
-            inst.set_real(vrs, 1, pointer(buf))
-        elif var.kind == "Integer":
-            buf = np.array([int(value)], dtype=inst.int_dtype)
-            inst.set_int(vrs, 1, pointer(buf, inst.int_ctype))
-        else:
-            buf = np.array([bool(value)], dtype=inst.bool_dtype)
-            inst.set_bool(vrs, 1, pointer(buf, inst.bool_ctype))
+        dtype, ctype = {"Real": (np.float64, ctypes.c_double),
+                        "Integer": (inst.int_dtype, inst.int_ctype),
+                        "Boolean": (inst.bool_dtype, inst.bool_ctype)}[var.kind]
+        buf = np.array([value], dtype=dtype)
+        inst.setter(var.kind)(vr_array([var.vr]), 1, pointer(buf, ctype))
 
     # ----------------------------------------------------------------- the loop
     def _set_inputs(self) -> None:
-        inst = self.instance
-        ch = self._in_real
-        if ch is not None:
-            inst.set_real(ch.vrs, ch.n, ch.ptr)
-        for ch in self._in_other:
-            ch.buffer[:] = self._u[ch.start:ch.start + ch.n]
-            (inst.set_int if ch.kind == "Integer" else inst.set_bool)(ch.vrs, ch.n, ch.ptr)
+        u = self._u
+        for write, ch in self._writes:
+            if ch.buffer is not None:
+                ch.buffer[:] = u[ch.start:ch.start + ch.n]
+            write(ch.vrs, ch.n, ch.ptr)
 
     def output(self, t, u, x, p, y) -> None:
         """Set the inputs, then read the outputs at time ``t`` [s]."""
-        inst = self.instance
-        if self.fmi_type == "ModelExchange":
-            inst.prepare_output(t, self._x_ptr)
-        self._set_inputs()
-        ch = self._out_real
-        if ch is not None:
-            inst.get_real(ch.vrs, ch.n, ch.ptr)
-        for ch in self._out_other:
-            (inst.get_int if ch.kind == "Integer" else inst.get_bool)(ch.vrs, ch.n, ch.ptr)
-            y[ch.start:ch.start + ch.n] = ch.buffer
+        if self._model_exchange:
+            self.instance.prepare_output(t, self._x_ptr)
+        if self._inputs_change:
+            self._set_inputs()
+        for read, ch in self._reads:
+            read(ch.vrs, ch.n, ch.ptr)
+            if ch.buffer is not None:
+                y[ch.start:ch.start + ch.n] = ch.buffer
 
     def update(self, t, h, u, x, p) -> None:
         """Advance the FMU from ``t`` to ``t + h`` [s] with the inputs held."""
-        self._set_inputs()
-        if self.fmi_type == "ModelExchange":
+        if self._inputs_change:
+            self._set_inputs()
+        if self._model_exchange:
             self.instance.integrate(t, h, x, self._x_ptr)
         else:
             self.instance.do_step(t, h)

@@ -94,6 +94,13 @@ class Fmi2Instance:
             raise FmiCallError(function, status, self.log)
 
     # ----------------------------------------------------------------- values
+    def setter(self, kind: str):
+        """The set function for ``"Real"``, ``"Integer"`` or ``"Boolean"`` values."""
+        return {"Real": self.set_real, "Integer": self.set_int, "Boolean": self.set_bool}[kind]
+
+    def getter(self, kind: str):
+        return {"Real": self.get_real, "Integer": self.get_int, "Boolean": self.get_bool}[kind]
+
     def set_real(self, vrs, n: int, ptr) -> None:
         s = self._set_real(self._c, vrs, n, ptr)
         if s > 1:
