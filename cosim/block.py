@@ -101,6 +101,10 @@ class Block:
     power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
     stored_energy: ClassVar[str | None] = None
     dissipated_energy: ClassVar[str | None] = None
+    #: Inputs that a connection or an event can change; the plan sets it before bind().
+    live_inputs: frozenset = frozenset()
+    #: Outputs that something reads (a connection, the recorder, a power meter).
+    live_outputs: frozenset = frozenset()
 
     def __init__(self, name: str, parameters: dict | None = None, step: float | None = None):
         self.name = name

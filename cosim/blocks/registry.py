@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 
 from cosim.block import Block
-from cosim.errors import choices, did_you_mean
+from cosim.errors import CosimError, choices, did_you_mean
 
 BLOCK_TYPES: dict[str, type[Block]] = {}
 
@@ -25,11 +25,12 @@ def register_block(cls: type[Block]) -> type[Block]:
     return cls
 
 
-class UnknownBlockType(LookupError):
+class UnknownBlockType(CosimError, LookupError):
     """No block type of that name; carries a suggestion."""
 
     def __init__(self, message: str, suggestion: str | None):
-        super().__init__(message)
+        super().__init__(message + (f" ({suggestion})" if suggestion else ""))
+        self.message = message
         self.suggestion = suggestion
 
 

@@ -56,7 +56,7 @@ def run_plan(plan: Plan) -> Result:
     jacobi = plan.algorithm == "jacobi"
     recorder = Recorder(plan.record_index, n_steps, plan.record_every)
     meter = PowerMeter(plan.layout.ports, plan.base_step, n_steps)
-    observers = [recorder.sample] + ([meter.sample] if meter.effort.size else [])
+    observers = [recorder.sample] + ([meter.sample] if meter.active else [])
     order = [plan.slots[i] for g in plan.groups for i in g]
     # A group of k mutually dependent blocks settles after k output passes.
     output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
@@ -120,6 +120,7 @@ def run_plan(plan: Plan) -> Result:
         error = SimulationError(f"{type(exc).__name__}: {exc}",
                                 current.block.name if current else None, float(times[n]), n)
         error.__cause__ = exc
+    meter.flush()
     wall = _time.perf_counter() - wall0
     return Result(plan, recorder, meter, status, error, wall, n)
 

@@ -38,7 +38,7 @@ class Recorder:
         if self._all and self.index.size == s.size:
             self.data[self.rows] = s
         else:
-            np.take(s, self.index, out=self.data[self.rows])
+            s.take(self.index, out=self.data[self.rows])
         self.rows += 1
 
     def first_non_finite(self, begin: int) -> tuple[int, int] | None:
@@ -62,6 +62,9 @@ class PowerMeter:
     block sees its port values (held inputs included). The same quadrature
     serves every port.
 
+    Per step the meter only copies the port signals into a chunk buffer; the
+    products are summed a chunk at a time, vectorised.
+
     Parameters
     ----------
     ports : list of MeteredPort
@@ -69,32 +72,45 @@ class PowerMeter:
         Base step [s].
     n_steps : int
         Base steps in the run.
+    chunk : int
+        Steps buffered between two summations.
     """
 
-    def __init__(self, ports, h: float, n_steps: int):
+    def __init__(self, ports, h: float, n_steps: int, chunk: int = 1024):
         self.h = h
         self.n_steps = n_steps
         self.names = [p.name for p in ports]
-        self.effort = np.concatenate([p.effort for p in ports]).astype(np.intp) \
-            if ports else np.zeros(0, np.intp)
-        self.flow = np.concatenate([p.flow for p in ports]).astype(np.intp) \
-            if ports else np.zeros(0, np.intp)
+        effort = [p.effort for p in ports]
+        flow = [p.flow for p in ports]
+        self.index = np.concatenate(effort + flow).astype(np.intp) if ports \
+            else np.zeros(0, np.intp)
+        self.n_elements = sum(e.size for e in effort)
         # Summing matrix: row k adds the signed element products of port k, times h.
-        self._sum = np.zeros((len(ports), self.effort.size))
+        self._sum = np.zeros((len(ports), self.n_elements))
         col = 0
         for k, p in enumerate(ports):
             self._sum[k, col:col + p.effort.size] = p.sign * h
             col += p.effort.size
         self.energy = np.zeros(len(ports))  # [J]
-        self._product = np.zeros(self.effort.size)
-        self._tmp = np.zeros(self.effort.size)
-        self._step_energy = np.zeros(len(ports))
+        self._buffer = np.empty((chunk, self.index.size))
+        self._rows = 0
+
+    @property
+    def active(self) -> bool:
+        return self.index.size > 0
 
     def sample(self, n: int, s: np.ndarray) -> None:
-        if n >= self.n_steps or not self.effort.size:
+        if n >= self.n_steps:
             return
-        np.take(s, self.effort, out=self._product)
-        np.take(s, self.flow, out=self._tmp)
-        self._product *= self._tmp
-        np.dot(self._sum, self._product, out=self._step_energy)
-        self.energy += self._step_energy
+        s.take(self.index, out=self._buffer[self._rows])
+        self._rows += 1
+        if self._rows == self._buffer.shape[0]:
+            self.flush()
+
+    def flush(self) -> None:
+        """Add the buffered steps to :attr:`energy`."""
+        rows = self._buffer[:self._rows]
+        m = self.n_elements
+        products = rows[:, :m] * rows[:, m:]
+        self.energy += self._sum @ products.sum(axis=0)
+        self._rows = 0

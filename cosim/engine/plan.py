@@ -54,7 +54,7 @@ class Slot:
     def gather(self, s: np.ndarray) -> None:
         """Copy the connected sources into this block's inputs."""
         if self.src.size:
-            np.take(s, self.src, out=self.buffer)
+            s.take(self.src, out=self.buffer)
             if not self.unit_gain:
                 self.buffer *= self.gain
             s[self.dst] = self.buffer
@@ -162,7 +162,7 @@ class Plan:
                     block = cls(spec.name, spec.parameters, step)
             except UnknownBlockType as exc:
                 self.failed.add(spec.name)
-                problems.add(str(exc), self.diagram.where(spec.path + ("type",)),
+                problems.add(exc.message, self.diagram.where(spec.path + ("type",)),
                              spec.path + ("type",), exc.suggestion)
                 continue
             except BlockConfigError as exc:
@@ -308,7 +308,11 @@ class Plan:
         by_block: dict[int, list] = {i: [] for i in range(len(self.blocks))}
         for dst, (src, gain, _) in sorted(layout.sources.items()):
             by_block[_owner(layout, dst)].append((src, dst, gain))
+        live = self._live_inputs(layout)
+        used = self._live_outputs(layout)
         for i, block in enumerate(self.blocks):
+            block.live_inputs = frozenset(live[i])
+            block.live_outputs = frozenset(used[i])
             ny_b = sum(s.size for s in block.output_signals)
             nu_b = sum(s.size for s in block.input_signals)
             y = self.s[layout.y_offset[i]:layout.y_offset[i] + ny_b]
@@ -331,9 +335,40 @@ class Plan:
                 np.array([w[0] for w in wires], dtype=np.intp),
                 np.array([w[1] for w in wires], dtype=np.intp), gain,
                 bool(np.all(gain == 1.0)), np.zeros(len(wires)), block.rate_ratio,
-                any(s.feedthrough for s in block.output_signals)))
+                any(set(s.feedthrough) & live[i] for s in block.output_signals)))
         for slot in self.slots:
             slot.block.bind(slot.u, slot.x, slot.p, slot.y)
+
+    def _live_inputs(self, layout: Layout) -> list[set[str]]:
+        """Per block, the inputs that a connection or an event can change."""
+        live: list[set[str]] = [set() for _ in self.blocks]
+        targets = set(layout.sources)
+        for e in self.events:
+            if e.input_index is not None:
+                targets.update(int(i) for i in e.input_index)
+        for b, sigs in enumerate(layout.signals):
+            for slot in sigs.values():
+                if slot.direction == "in" and any(slot.start + i in targets
+                                                  for i in range(slot.size)):
+                    live[b].add(slot.name)
+        return live
+
+    def _live_outputs(self, layout: Layout) -> list[set[str]]:
+        """Per block, the outputs that a connection, the recorder or a meter reads."""
+        read = {src for src, _, _ in layout.sources.values()}
+        read.update(int(i) for i in self.record_index)
+        for port in layout.ports:
+            read.update(int(i) for i in port.effort)
+            read.update(int(i) for i in port.flow)
+            if port.exact_energy is not None:
+                read.add(port.exact_energy)
+        used: list[set[str]] = [set() for _ in self.blocks]
+        for b, sigs in enumerate(layout.signals):
+            for slot in sigs.values():
+                if slot.direction == "out" and any(slot.start + i in read
+                                                   for i in range(slot.size)):
+                    used[b].add(slot.name)
+        return used
 
     def initialize(self) -> None:
         """Initialise every block at the start time (FMUs leave initialization mode)."""

@@ -1,0 +1,115 @@
+"""The ``cosim`` command: run, validate, info.
+
+Exit codes: 0 success; 1 the run failed or was interrupted (what was recorded
+is kept); 2 the diagram or the command line is invalid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from cosim.diagram.overrides import split_override
+from cosim.errors import CosimError, DiagramError, Problem
+
+
+def _overrides(items: list[str] | None) -> dict:
+    out = {}
+    for item in items or []:
+        key, value = split_override(item)
+        out[key] = value
+    return out
+
+
+def _default_out(diagram: Path) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{diagram.stem}-{stamp}"
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and any(out.iterdir()) and not force:
+        raise DiagramError(Problem(f"output directory {out} exists and is not empty",
+                                   suggestion="choose another --out or pass --force"))
+
+
+def cmd_run(args) -> int:
+    from cosim.diagram.load import load
+    diagram = load(args.diagram, _overrides(args.set))
+    out = Path(args.out) if args.out else _default_out(Path(args.diagram))
+    _prepare_out(out, args.force)
+    result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm)
+    result.save(out, "csv" if args.csv else "parquet")
+    print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
+          f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
+          f"{len(result.columns)} signals, python loop, {result.algorithm}")
+    for name, energy in result.port_energy.items():
+        print(f"  energy into {name}: {energy:+.6g} J")
+    print(f"wrote {out}/")
+    if result.error:
+        print(f"error: {result.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from cosim.diagram.load import load
+    diagram = load(args.diagram, _overrides(args.set))
+    plan = diagram.plan()
+    try:
+        print(f"{args.diagram}: valid: {len(plan.blocks)} blocks, "
+              f"{len(plan.layout.sources)} connected input elements, "
+              f"{len(plan.layout.bonds)} bonds, {plan.n_steps} steps of {plan.base_step:g} s")
+        print(f"evaluation order: {' -> '.join(plan.order)}")
+    finally:
+        plan.close()
+    return 0
+
+
+def cmd_info(args) -> int:
+    from cosim.info import describe
+    print(describe(args.target))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cosim", description="Co-simulation of FMUs and block diagrams with an "
+                                  "energy audit.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a diagram and write its results")
+    run.add_argument("diagram", help="YAML diagram file")
+    run.add_argument("--set", action="append", metavar="PATH=VALUE",
+                     help="override a value, e.g. blocks.human.parameters.stiffness=300")
+    run.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")
+    run.add_argument("--force", action="store_true", help="allow writing into a non-empty --out")
+    run.add_argument("--stop-time", type=float, help="override time.stop [s]")
+    run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
+    run.set_defaults(func=cmd_run)
+
+    val = sub.add_parser("validate", help="check a diagram without running it")
+    val.add_argument("diagram")
+    val.add_argument("--set", action="append", metavar="PATH=VALUE")
+    val.set_defaults(func=cmd_validate)
+
+    info = sub.add_parser("info", help="ports and parameters of an FMU, block type or diagram")
+    info.add_argument("target", help="an .fmu file, a source-FMU directory, a block type "
+                                     "name or a YAML diagram")
+    info.set_defaults(func=cmd_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CosimError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
