@@ -6,13 +6,14 @@ Per base step n, at time t_n:
 2. output pass, in evaluation order: every block due at n gathers its inputs
    and computes its outputs at t_n (a block due every k steps holds its
    outputs in between: zero-order hold);
-3. observers sample ``s`` (recording, power metering);
+3. observers take the outputs at t_n (recording, power metering);
 4. update pass: every due block advances its state from t_n to t_{n+k}.
    Jacobi: with the inputs of step 2. Gauss-Seidel: each block gathers its
    inputs again first, so it sees the new outputs of the blocks updated before
-   it, and a block stepping at the base rate publishes its new outputs at once.
+   it, and a block stepping at the base rate publishes its new outputs at once;
+5. observers take the inputs the blocks applied over the step.
 
-After the last update, steps 1-3 run once more at the stop time. The loop
+After the last update, steps 1-3 and 5 run once more at the stop time. The loop
 does only array work and calls into blocks; faults stop it cleanly with the
 recording up to the last complete sample.
 """
@@ -54,9 +55,12 @@ def run_plan(plan: Plan) -> Result:
     times = plan.times
     n_steps = plan.n_steps
     jacobi = plan.algorithm == "jacobi"
-    recorder = Recorder(plan.record_index, n_steps, plan.record_every)
-    meter = PowerMeter(plan.layout.ports, plan.base_step, n_steps)
-    observers = [recorder.sample] + ([meter.sample] if meter.active else [])
+    ny = plan.layout.n_outputs
+    recorder = Recorder(plan.record_index, ny, n_steps, plan.record_every)
+    meter = PowerMeter(plan.layout.ports, ny, plan.base_step)
+    observers = [recorder] + ([meter] if meter.active else [])
+    see_outputs = [o.sample_outputs for o in observers]
+    see_inputs = [o.sample_inputs for o in observers]
     order = [plan.slots[i] for g in plan.groups for i in g]
     # A group of k mutually dependent blocks settles after k output passes.
     output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
@@ -68,17 +72,20 @@ def run_plan(plan: Plan) -> Result:
     next_event = events[0].step if events else -1
     status, error = "ok", None
     current = None
-    n = 0
+    n = at = 0  # at: the step whose time the running call computes
     checked = 0
     wall0 = _time.perf_counter()
     try:
         plan.initialize()
         while True:
             t = times[n]
+            at = n
             while n == next_event:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
                 _apply_event(plan, event)
+                # The change shows from t_n on, also where the output pass would skip it.
+                current.output(t, current.u, current.x, current.p, current.y)
                 next_event = events[0].step if events else -1
             for sl, skip in outputs:
                 if n % sl.ratio:
@@ -88,12 +95,11 @@ def run_plan(plan: Plan) -> Result:
                 if not (skip and n):
                     sl.output(t, sl.u, sl.x, sl.p, sl.y)
             current = None
-            for observe in observers:
+            for observe in see_outputs:
                 observe(n, s)
-            if recorder.rows - checked >= CHECK_EVERY:
-                _check_finite(plan, recorder, checked)
-                checked = recorder.rows
             if n == n_steps:
+                for observe in see_inputs:
+                    observe(n, s)
                 break
             for sl, refresh in updates:
                 if n % sl.ratio:
@@ -104,21 +110,28 @@ def run_plan(plan: Plan) -> Result:
                 h = times[min(n + sl.ratio, n_steps)] - t
                 sl.update(t, h, sl.u, sl.x, sl.p)
                 if refresh:
-                    sl.output(times[n + 1], sl.u, sl.x, sl.p, sl.y)
+                    at = n + 1
+                    sl.output(times[at], sl.u, sl.x, sl.p, sl.y)
+                    at = n
             current = None
+            for observe in see_inputs:
+                observe(n, s)
+            if recorder.rows - checked >= CHECK_EVERY:
+                _check_finite(plan, recorder, checked)
+                checked = recorder.rows
             n += 1
         _check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
         status = "interrupted"
         error = SimulationError("interrupted by the user (Ctrl-C)",
-                                current.block.name if current else None, float(times[n]), n)
+                                current.block.name if current else None, float(times[at]), at)
     except _NonFinite as bad:
         status, error = "failed", bad.error
         recorder.truncate(bad.row)
     except Exception as exc:  # a block or an FMU failed: stop cleanly, say where
         status = "failed"
         error = SimulationError(f"{type(exc).__name__}: {exc}",
-                                current.block.name if current else None, float(times[n]), n)
+                                current.block.name if current else None, float(times[at]), at)
         error.__cause__ = exc
     meter.flush()
     wall = _time.perf_counter() - wall0
@@ -136,13 +149,26 @@ class _NonFinite(Exception):
 
 
 def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
+    """Raise _NonFinite naming the first output that went NaN/Inf.
+
+    Inputs are copies of outputs (or checked constants), so the origin of a
+    non-finite value is always an output; the recording keeps only rows that
+    are finite throughout.
+    """
     bad = recorder.first_non_finite(begin)
     if bad is None:
         return
-    row, col = bad
+    first_row = bad[0]
+    outputs = recorder.index < plan.layout.n_outputs
+    data = recorder.data[first_row:recorder.rows]
+    rows, cols = np.nonzero(~np.isfinite(data) & outputs)
+    if rows.size:
+        row, col = first_row + int(rows[0]), int(cols[0])
+    else:  # only a recorded input shows it: name the input
+        row, col = bad
     step = int(recorder.steps[row])
     name = plan.record_columns[col]
     value = recorder.data[row, col]
     error = _NonFiniteError(f"signal {name} became {value} (not finite)",
                             name.split(".")[0], float(plan.times[step]), step)
-    raise _NonFinite(error, row)
+    raise _NonFinite(error, first_row)

@@ -1,0 +1,34 @@
+"""Shared fixtures: the repository root and a private FMU cache for the whole session."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_fmu_cache(tmp_path_factory):
+    """Build FMUs into a session cache so tests never touch ~/.cache."""
+    old = os.environ.get("COSIM_CACHE_DIR")
+    os.environ["COSIM_CACHE_DIR"] = str(tmp_path_factory.mktemp("fmu-cache"))
+    yield
+    if old is None:
+        os.environ.pop("COSIM_CACHE_DIR", None)
+    else:
+        os.environ["COSIM_CACHE_DIR"] = old
+
+
+@pytest.fixture
+def msd_path() -> Path:
+    """The mass-spring-damper source FMU (FMI 2.0 CS + ME)."""
+    return ROOT / "fmus" / "msd"
+
+
+@pytest.fixture
+def msd3_path() -> Path:
+    """The same model as an FMI 3.0 co-simulation source FMU."""
+    return ROOT / "fmus" / "msd3"
