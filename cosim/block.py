@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from cosim.errors import choices, did_you_mean
-from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal, power_port
+from cosim.ports import Parameter, PowerPort, Signal, power_port
 
 
 class BlockConfigError(ValueError):
@@ -247,7 +247,11 @@ class Block:
         if isinstance(size, int):
             return size
         value = self.params[size]
-        return int(value) if np.ndim(value) == 0 and isinstance(value, int) else int(np.size(value))
+        n = int(value) if np.ndim(value) == 0 and isinstance(value, int) else int(np.size(value))
+        if n < 1:
+            raise BlockConfigError(f"parameter '{size}' sets a signal size of {n}; a signal "
+                                   "has at least one element", size)
+        return n
 
     def _resolve_signal(self, s: Signal) -> ResolvedSignal:
         n = self._size_of(s.size)
@@ -263,20 +267,25 @@ class Block:
         return ResolvedSignal(s.name, n, s.unit, default, ft, s.kind, s.description)
 
     def _resolve_power_ports(self) -> tuple[PowerPort, ...]:
-        ports = self.declared_power_ports()
-        for port in ports:
-            if port.kind not in PORT_KINDS:
-                raise BlockConfigError(f"unknown power port kind '{port.kind}'", None,
-                                       did_you_mean(port.kind, PORT_KINDS))
-        return ports
+        # Kinds, signals and causality are checked, with locations, by the plan.
+        return self.declared_power_ports()
 
 
 
 def _number(spec: Parameter, value: Any) -> Any:
+    """``value`` if it is a number or a (nested) list of numbers; booleans and text are not."""
+    def numeric(v):
+        if isinstance(v, (list, tuple)):
+            return all(numeric(i) for i in v)
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+    if not numeric(value) and not (isinstance(value, np.ndarray) and value.dtype.kind in "if"):
+        raise BlockConfigError(f"parameter '{spec.name}' must be a number"
+                               + (f" [{spec.unit}]" if spec.unit else "")
+                               + f", got {value!r}", spec.name,
+                               "write it without quotes" if isinstance(value, str) else None)
     try:
         np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise BlockConfigError(f"parameter '{spec.name}' must be a number"
-                               + (f" [{spec.unit}]" if spec.unit else "")
-                               + f", got {value!r}", spec.name) from None
+        raise BlockConfigError(f"parameter '{spec.name}' must be a number or a list of "
+                               f"numbers of one shape, got {value!r}", spec.name) from None
     return value

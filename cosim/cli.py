@@ -7,6 +7,7 @@ is kept); 2 the diagram or the command line is invalid.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -109,6 +110,16 @@ def main(argv: list[str] | None = None) -> int:
     except CosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug of ours: say so plainly, keep the trace on request
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        print(f"error: internal error {type(exc).__name__}: {exc}\n"
+              "  this is a bug in cosim; rerun with COSIM_DEBUG=1 for the traceback and "
+              "report it", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

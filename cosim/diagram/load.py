@@ -106,7 +106,11 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
                                           for k in ("start", "stop", "step")):
         return problems
     start, stop, step = float(t.get("start", 0.0)), t.get("stop"), t.get("step")
-    if stop is None or step is None or step <= 0:
+    for key in ("start", "stop", "step"):
+        if isinstance(t.get(key), float) and not math.isfinite(t[key]):
+            problems.append(Problem(f"time.{key} is {t[key]}; it must be a finite number",
+                                    doc.where(("time", key)), ("time", key)))
+    if problems or stop is None or step is None or step <= 0:
         return problems
     if stop <= start:
         problems.append(Problem(f"stop time {stop} is not after start time {start}",
@@ -121,13 +125,22 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
             f"use time.stop = {start + math.ceil(n) * step:g} or another step"))
     for name, b in (doc.data.get("blocks") or {}).items():
         if isinstance(b, dict) and isinstance(b.get("step"), (int, float)) and b["step"] > 0:
+            where = ("blocks", name, "step")
+            if not math.isfinite(b["step"]):
+                problems.append(Problem(f"block step is {b['step']}; it must be a finite "
+                                        "number", doc.where(where), where))
+                continue
             ratio = b["step"] / step
-            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                lower = max(1, math.floor(ratio)) * step
+            if ratio < 1 - 1e-9:
+                problems.append(Problem(
+                    f"block step {b['step']} s is shorter than the base step {step} s",
+                    doc.where(where), where,
+                    f"use {step:g}, or make time.step {b['step']:g} or smaller"))
+            elif abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
                 problems.append(Problem(
                     f"block step {b['step']} s is not an integer multiple of the base step "
-                    f"{step} s", doc.where(("blocks", name, "step")), ("blocks", name, "step"),
-                    f"use {lower:g} or {max(1, math.ceil(ratio)) * step:g}"))
+                    f"{step} s", doc.where(where), where,
+                    f"use {math.floor(ratio) * step:g} or {math.ceil(ratio) * step:g}"))
     return problems
 
 

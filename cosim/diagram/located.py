@@ -102,6 +102,10 @@ def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
         mark = exc.problem_mark or exc.context_mark
         loc = Location(file, mark.line + 1, mark.column + 1) if mark else Location(file)
         what = exc.problem or exc.context or "invalid YAML"
+        opened = exc.context_mark
+        if exc.context and opened is not None and opened is not mark and (
+                opened.line, opened.column) != (mark.line, mark.column):
+            what += f" ({exc.context} at line {opened.line + 1}, column {opened.column + 1})"
         raise DiagramError(Problem(
             f"malformed YAML: {what}", loc,
             suggestion="check indentation, colons after keys and matching quotes/brackets"),

@@ -159,9 +159,10 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
         return f"unknown key '{key}'", hint, path + (key,)
     if error.validator == "required":
         return error.message.replace("is a required property", "is required here"), None, path
-    if error.validator == "propertyNames":
+    if error.validator == "propertyNames" or "propertyNames" in error.schema_path:
         return (f"block name {error.instance!r} is not an identifier",
-                "use letters, digits and underscores, starting with a letter", path)
+                "use letters, digits and underscores, starting with a letter",
+                path + (error.instance,))
     if error.validator in ("exclusiveMinimum", "minimum"):
         return f"{error.instance!r} must be > 0" if error.validator == "exclusiveMinimum" \
             else f"{error.instance!r} is below the minimum {error.validator_value}", None, path

@@ -52,13 +52,18 @@ def run_plan(plan: Plan) -> Result:
         sample is kept in every case.
     """
     s = plan.s
-    times = plan.times
+    times = plan.times.tolist()  # Python floats: cheaper than numpy scalars in the loop
+    steps = [b - a for a, b in zip(times, times[1:])]
     n_steps = plan.n_steps
     jacobi = plan.algorithm == "jacobi"
     ny = plan.layout.n_outputs
-    recorder = Recorder(plan.record_index, ny, n_steps, plan.record_every)
-    meter = PowerMeter(plan.layout.ports, ny, plan.base_step)
-    observers = [recorder] + ([meter] if meter.active else [])
+    recorder = Recorder(plan.store_index, ny, n_steps, plan.record_every)
+    observers = [recorder]
+    store = recorder
+    if plan.record_every > 1 and plan.meter_index.size:
+        store = Recorder(plan.meter_index, ny, n_steps, 1)  # the meter needs every step
+        observers.append(store)
+    meter = PowerMeter(plan.layout.ports, store, plan.base_step)
     see_outputs = [o.sample_outputs for o in observers]
     see_inputs = [o.sample_inputs for o in observers]
     order = [plan.slots[i] for g in plan.groups for i in g]
@@ -66,8 +71,11 @@ def run_plan(plan: Plan) -> Result:
     output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
     # Under Gauss-Seidel a base-rate block publishes outputs right after its update;
     # if none of them depends on the inputs, the output pass need not recompute them.
-    updates = [(sl, not jacobi and sl.ratio == 1) for sl in order]
-    outputs = [(sl, not jacobi and sl.ratio == 1 and not sl.feedthrough) for sl in output_order]
+    first_pass = [(sl, sl.ratio, sl.src.size > 0,
+                   jacobi or sl.ratio > 1 or sl.feedthrough) for sl in output_order]
+    output_pass = [e for e in first_pass if e[2] or e[3]]
+    update_pass = [(sl, sl.ratio, not jacobi and sl.src.size > 0, not jacobi and sl.ratio == 1)
+                   for sl in order]
     events = list(plan.events)
     next_event = events[0].step if events else -1
     status, error = "ok", None
@@ -77,6 +85,7 @@ def run_plan(plan: Plan) -> Result:
     wall0 = _time.perf_counter()
     try:
         plan.initialize()
+        entries = first_pass
         while True:
             t = times[n]
             at = n
@@ -87,13 +96,15 @@ def run_plan(plan: Plan) -> Result:
                 # The change shows from t_n on, also where the output pass would skip it.
                 current.output(t, current.u, current.x, current.p, current.y)
                 next_event = events[0].step if events else -1
-            for sl, skip in outputs:
-                if n % sl.ratio:
+            for sl, ratio, gathers, computes in entries:
+                if ratio != 1 and n % ratio:
                     continue
                 current = sl
-                sl.gather(s)
-                if not (skip and n):
+                if gathers:
+                    sl.gather(s)
+                if computes or n == 0:
                     sl.output(t, sl.u, sl.x, sl.p, sl.y)
+            entries = output_pass
             current = None
             for observe in see_outputs:
                 observe(n, s)
@@ -101,13 +112,16 @@ def run_plan(plan: Plan) -> Result:
                 for observe in see_inputs:
                     observe(n, s)
                 break
-            for sl, refresh in updates:
-                if n % sl.ratio:
+            for sl, ratio, gathers, refresh in update_pass:
+                if ratio == 1:
+                    h = steps[n]
+                elif n % ratio:
                     continue
+                else:
+                    h = times[min(n + ratio, n_steps)] - t
                 current = sl
-                if not jacobi:
+                if gathers:
                     sl.gather(s)
-                h = times[min(n + sl.ratio, n_steps)] - t
                 sl.update(t, h, sl.u, sl.x, sl.p)
                 if refresh:
                     at = n + 1
@@ -119,6 +133,7 @@ def run_plan(plan: Plan) -> Result:
             if recorder.rows - checked >= CHECK_EVERY:
                 _check_finite(plan, recorder, checked)
                 checked = recorder.rows
+                meter.consume(store.rows)
             n += 1
         _check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
@@ -128,12 +143,13 @@ def run_plan(plan: Plan) -> Result:
     except _NonFinite as bad:
         status, error = "failed", bad.error
         recorder.truncate(bad.row)
+        store.truncate(bad.step_row if store is not recorder else bad.row)
     except Exception as exc:  # a block or an FMU failed: stop cleanly, say where
         status = "failed"
         error = SimulationError(f"{type(exc).__name__}: {exc}",
                                 current.block.name if current else None, float(times[at]), at)
         error.__cause__ = exc
-    meter.flush()
+    meter.consume(store.rows)
     wall = _time.perf_counter() - wall0
     return Result(plan, recorder, meter, status, error, wall, n)
 
@@ -143,9 +159,10 @@ class _NonFiniteError(SimulationError):
 
 
 class _NonFinite(Exception):
-    def __init__(self, error: SimulationError, row: int):
+    def __init__(self, error: SimulationError, row: int, step: int):
         self.error = error
-        self.row = row
+        self.row = row        # first recorded row to drop
+        self.step_row = step  # first base step to drop
 
 
 def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
@@ -167,8 +184,8 @@ def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
     else:  # only a recorded input shows it: name the input
         row, col = bad
     step = int(recorder.steps[row])
-    name = plan.record_columns[col]
+    name = plan.store_columns[col]
     value = recorder.data[row, col]
     error = _NonFiniteError(f"signal {name} became {value} (not finite)",
                             name.split(".")[0], float(plan.times[step]), step)
-    raise _NonFinite(error, first_row)
+    raise _NonFinite(error, first_row, int(recorder.steps[first_row]))

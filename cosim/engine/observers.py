@@ -32,21 +32,24 @@ class SplitTake:
         self.in_cols = np.flatnonzero(index >= n_outputs)
         self.out_index = index[self.out_cols]
         self.in_index = index[self.in_cols]
-        # Contiguous column ranges take the fast path of a slice copy.
-        self._out_slice = _as_slice(self.out_cols)
-        self._in_slice = _as_slice(self.in_cols)
+        self.outputs = self._copier(self.out_index, self.out_cols)
+        self.inputs = self._copier(self.in_index, self.in_cols)
 
-    def outputs(self, s: np.ndarray, row: np.ndarray) -> None:
-        if self._out_slice is not None:
-            s.take(self.out_index, out=row[self._out_slice])
-        else:
-            row[self.out_cols] = s[self.out_index]
+    @staticmethod
+    def _copier(index: np.ndarray, cols: np.ndarray):
+        """The cheapest copy of ``s[index]`` into ``row[cols]`` (a no-op when empty)."""
+        if index.size == 0:
+            return lambda s, row: None
+        window = _as_slice(cols)
+        if window is None:
+            def scatter(s, row):
+                row[cols] = s[index]
+            return scatter
+        begin, end = window.start, window.stop
 
-    def inputs(self, s: np.ndarray, row: np.ndarray) -> None:
-        if self._in_slice is not None:
-            s.take(self.in_index, out=row[self._in_slice])
-        else:
-            row[self.in_cols] = s[self.in_index]
+        def take(s, row):
+            s.take(index, out=row[begin:end])
+        return take
 
 
 def _as_slice(cols: np.ndarray) -> slice | None:
@@ -77,6 +80,9 @@ class Recorder:
         self.data = np.empty((self.steps.size, self.index.size))
         self.rows = 0  # complete rows
         self._take = SplitTake(self.index, n_outputs)
+        if every == 1:
+            self.sample_outputs = self._every_step_outputs
+            self.sample_inputs = self._every_step_inputs
 
     def sample_outputs(self, n: int, s: np.ndarray) -> None:
         if n % self.every == 0:
@@ -86,6 +92,13 @@ class Recorder:
         if n % self.every == 0:
             self._take.inputs(s, self.data[self.rows])
             self.rows += 1
+
+    def _every_step_outputs(self, n: int, s: np.ndarray) -> None:
+        self._take.outputs(s, self.data[self.rows])
+
+    def _every_step_inputs(self, n: int, s: np.ndarray) -> None:
+        self._take.inputs(s, self.data[self.rows])
+        self.rows += 1
 
     def first_non_finite(self, begin: int) -> tuple[int, int] | None:
         """(row, column) of the first NaN/Inf at or after row ``begin``, or None."""
@@ -114,68 +127,49 @@ class PowerMeter:
     h/2 (e_n f_n+1 - f_n e_n+1) per step: the energy that sampling the coupling
     creates or destroys, which the audit reports as the bond residual.
 
-    Per step the meter only copies the port signals into a chunk buffer; the
-    products are summed a chunk at a time, vectorised.
+    The meter reads the port signals from a :class:`Recorder` that samples
+    every base step (the run's own recorder when it is not decimated) and sums
+    them a chunk at a time, vectorised: it costs nothing per step.
 
     Parameters
     ----------
     ports : list of MeteredPort
+    store : Recorder
+        Records every base step and holds every port signal.
     h : float
         Base step [s].
-    chunk : int
-        Samples buffered between two summations.
     """
 
-    def __init__(self, ports, n_outputs: int, h: float, chunk: int = 1024):
-        self.h = h
-        self.names = [p.name for p in ports]
+    def __init__(self, ports, store: Recorder, h: float):
+        self.store = store
         held = [p.effort if p.sign > 0 else p.flow for p in ports]
         moving = [p.flow if p.sign > 0 else p.effort for p in ports]
-        self.index = np.concatenate(held + moving).astype(np.intp) if ports \
-            else np.zeros(0, np.intp)
-        self.n_elements = sum(e.size for e in held)
+        column = {int(i): c for c, i in enumerate(store.index)}
+        self.held = np.array([column[int(i)] for i in np.concatenate(held)], dtype=np.intp) \
+            if ports else np.zeros(0, np.intp)
+        self.moving = np.array([column[int(i)] for i in np.concatenate(moving)],
+                               dtype=np.intp) if ports else np.zeros(0, np.intp)
         # Summing matrix: row k adds the signed element products of port k, times h / 2.
-        self._sum = np.zeros((len(ports), self.n_elements))
+        self._sum = np.zeros((len(ports), self.held.size))
         col = 0
         for k, p in enumerate(ports):
             self._sum[k, col:col + p.effort.size] = p.sign * h * 0.5
             col += p.effort.size
         self.energy = np.zeros(len(ports))  # [J]
-        self._buffer = np.empty((chunk, self.index.size))
-        self._rows = 0
-        self._frozen = False
-        self._take = SplitTake(self.index, n_outputs)
+        self.done = 0  # samples whose following interval is summed
 
     @property
     def active(self) -> bool:
-        return self.index.size > 0
+        return self.held.size > 0
 
-    def sample_outputs(self, n: int, s: np.ndarray) -> None:
-        self._take.outputs(s, self._buffer[self._rows])
-
-    def sample_inputs(self, n: int, s: np.ndarray) -> None:
-        if self._frozen:
+    def consume(self, rows: int) -> None:
+        """Sum the intervals between samples ``done`` and ``rows - 1`` of the store."""
+        if rows - self.done < 2 or not self.active:
             return
-        self._take.inputs(s, self._buffer[self._rows])
-        self._rows += 1
-        if self._rows == self._buffer.shape[0]:
-            self.flush()
-
-    def flush(self) -> None:
-        """Add the buffered steps to :attr:`energy`; the last sample starts the next chunk."""
-        r = self._rows
-        if r < 2:
-            return
-        m = self.n_elements
-        buf = self._buffer
-        finite = np.isfinite(buf[:r]).all(axis=1)
-        if not finite.all():  # integrate up to the fault, then stop metering
-            r = int(np.argmin(finite))
-            self._frozen = True
-            if r < 2:
-                self._rows = 0
-                return
-        products = buf[:r - 1, :m] * (buf[:r - 1, m:] + buf[1:r, m:])
+        data = self.store.data
+        first, last = self.done, rows - 1
+        held = data[first:last][:, self.held]
+        moving = data[first:last + 1][:, self.moving]
+        products = held * (moving[:-1] + moving[1:])
         self.energy += self._sum @ products.sum(axis=0)
-        buf[0] = buf[r - 1]
-        self._rows = 1
+        self.done = last

@@ -175,8 +175,7 @@ class Plan:
             except (CosimError, OSError) as exc:
                 self.failed.add(spec.name)
                 path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
-                problems.add(str(exc), self.diagram.where(path), path,
-                             getattr(exc, "suggestion", None))
+                problems.add(str(exc), self.diagram.where(path), path, _fmu_hint(exc))
                 continue
             block.rate_ratio = int(round(step / self.base_step))
             self.blocks.append(block)
@@ -295,6 +294,16 @@ class Plan:
                     problems.add(str(exc), self.diagram.where(path), path)
             self.record_index = np.array(sorted(set(chosen)), dtype=np.intp)
         self.record_columns = [columns[i] for i in self.record_index]
+        # The recorder also keeps the port signals the power meter reads, so the
+        # meter costs nothing per step; they are hidden from the result unless asked.
+        meter = [int(i) for p in layout.ports for i in np.concatenate([p.effort, p.flow])]
+        self.meter_index = np.array(sorted(set(meter)), dtype=np.intp)
+        if self.record_every == 1:
+            self.store_index = np.union1d(self.record_index, self.meter_index).astype(np.intp)
+        else:
+            self.store_index = self.record_index
+        self.store_columns = [columns[i] for i in self.store_index]
+        self.visible_columns = np.searchsorted(self.store_index, self.record_index)
 
     # ----------------------------------------------------------------- memory
     def _allocate(self, layout: Layout) -> None:
@@ -338,6 +347,8 @@ class Plan:
                 any(set(s.feedthrough) & live[i] for s in block.output_signals)))
         for slot in self.slots:
             slot.block.bind(slot.u, slot.x, slot.p, slot.y)
+            # A block may pick specialised step functions when it binds.
+            slot.output, slot.update = slot.block.output, slot.block.update
 
     def _live_inputs(self, layout: Layout) -> list[set[str]]:
         """Per block, the inputs that a connection or an event can change."""
@@ -389,6 +400,18 @@ class Plan:
     def order(self) -> list[str]:
         """Block names in evaluation order."""
         return [self.blocks[i].name for g in self.groups for i in g]
+
+
+def _fmu_hint(exc: Exception) -> str | None:
+    """What to do about an FMU that cannot be loaded."""
+    from cosim.fmu.build import FmuBuildError, FmuNotFoundError
+    if isinstance(exc, FmuNotFoundError) or isinstance(exc, FileNotFoundError):
+        return ("give a .fmu file or a source-FMU directory (modelDescription.xml and "
+                "sources/); a relative path is read from the YAML file's directory")
+    if isinstance(exc, FmuBuildError):
+        return ("the FMU has no binary for this platform and could not be built: it needs "
+                "C sources (sources/) and gcc; see fmus/README.md")
+    return getattr(exc, "suggestion", None)
 
 
 def _owner(layout: Layout, s_index: int) -> int:

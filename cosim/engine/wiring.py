@@ -14,7 +14,8 @@ import numpy as np
 
 from cosim.block import Block
 from cosim.diagram.model import BondSpec, ConnectionSpec, Diagram
-from cosim.engine.signals import PortRef, SelectionError, parse_ref, select
+from cosim.engine.schedule import Edge
+from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.errors import ProblemCollector, choices, did_you_mean
 from cosim.ports import PORT_KINDS, PowerPort
 from cosim.units import compatible
@@ -133,10 +134,15 @@ class Wiring:
         self.problems = problems
         self.block_paths = block_paths
         self.index = {n: i for i, n in enumerate(layout.names)}
+        # Inputs named by a connection that was rejected: not also "unconnected".
+        self.attempted: set[tuple[str, str]] = set()
 
     # ----------------------------------------------------------------- lookups
     def _problem(self, message, path, suggestion=None):
         self.problems.add(message, self.diagram.where(path), path, suggestion)
+
+    def _names(self, block: str) -> list[str]:
+        return self.port_names(self.index[block]) if block in self.index else []
 
     def port_names(self, b: int) -> list[str]:
         return list(self.layout.signals[b]) + [p.name for p in self.layout.blocks[b].ports]
@@ -170,6 +176,8 @@ class Wiring:
 
     # ----------------------------------------------------------------- connections
     def connect(self, spec: ConnectionSpec, failed: set[str]) -> None:
+        target = parse_ref(spec.target)
+        self.attempted.add((target.block, parse_ref(spec.target, self._names(target.block)).port))
         src = self.resolve(spec.source, spec.path + ("from",), failed)
         dst = self.resolve(spec.target, spec.path + ("to",), failed)
         if src is None or dst is None:
@@ -212,7 +220,6 @@ class Wiring:
                               "an input takes one source; add the signals with an Add block")
                 return
             self.layout.sources[target] = (sslot.start + i, gain, path)
-        from cosim.engine.schedule import Edge
         self.layout.edges.append(Edge(sslot.block, sslot.name, dslot.block, dslot.name))
 
     # ----------------------------------------------------------------- power ports
@@ -284,6 +291,13 @@ class Wiring:
 
     def bond(self, spec: BondSpec, failed: set[str]) -> None:
         ends = []
+        for text in spec.ports:  # a failed bond must not also report its inputs unconnected
+            ref = parse_ref(text)
+            if ref.block in self.index:
+                b = self.index[ref.block]
+                for port in self.layout.blocks[b].ports:
+                    if port.name == ref.port:
+                        self.attempted.update((ref.block, n) for n, _ in port.effort + port.flow)
         for k, text in enumerate(spec.ports):
             where = spec.path + ("between", k)
             end = self.resolve(text, where, failed)
@@ -333,7 +347,7 @@ class Wiring:
     def check_required(self) -> None:
         for b, block in enumerate(self.layout.blocks):
             for sig in block.input_signals:
-                if sig.default is not None:
+                if sig.default is not None or (block.name, sig.name) in self.attempted:
                     continue
                 slot = self.layout.signals[b][sig.name]
                 missing = [i for i in range(slot.size) if slot.start + i not in

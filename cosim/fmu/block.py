@@ -90,6 +90,7 @@ class FmuBlock(Block):
             Parameter(v.name, v.start if v.start is not None else 0.0, v.unit, v.description,
                       kinds[v.kind], v.variability == "tunable") for v in self.iface.parameters)
         self.given = dict(parameters or {})
+        self.type_name = f"FMU {self.iface.model_name}"
         self.instance = None
         self._unzip_dir = None
         super().__init__(name, parameters, step)
@@ -152,6 +153,8 @@ class FmuBlock(Block):
                        if ch.kind == "Real" or ch.names & self.live_outputs]
         # Inputs nobody drives keep their start values: set once, not every step.
         self._inputs_change = bool(self.live_inputs)
+        if self.fmi_type == "CoSimulation" and not self._inputs_change:
+            self.update = self._step_only
 
     def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
         inst = self.instance
@@ -220,6 +223,10 @@ class FmuBlock(Block):
             self.instance.integrate(t, h, x, self._x_ptr)
         else:
             self.instance.do_step(t, h)
+
+    def _step_only(self, t, h, u, x, p) -> None:
+        """``update`` of a co-simulation FMU whose inputs never change."""
+        self.instance.do_step(t, h)
 
     def set_parameter(self, name, value, p) -> None:
         spec = self._parameter_spec(name)
