@@ -13,18 +13,12 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from cosim.diagram.located import LocatedDoc, merge, parse_yaml, read_yaml, splice, subdoc
+from cosim.diagram.located import (LocatedDoc, merge, parse_yaml, read_yaml,
+                                   relative_to_source, splice, subdoc)
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
 from cosim.diagram.schema import block_source_problems, check_schema
 from cosim.errors import DiagramError, Location, Problem, ProblemCollector
-
-
-def _relative(doc: LocatedDoc, path: tuple, text: str) -> Path:
-    file = doc.where(path).file
-    base = Path(file).parent if not file.startswith(("<", "--set")) else Path.cwd()
-    p = Path(text).expanduser()
-    return p if p.is_absolute() else (base / p).resolve()
 
 
 def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
@@ -38,7 +32,7 @@ def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
     base = None
     for i, item in enumerate(items):
         where = ("include",) if isinstance(doc.data["include"], str) else ("include", i)
-        included = _load_file(_relative(doc, where, item), chain, doc.where(where), where)
+        included = _load_file(relative_to_source(doc, where, item), chain, doc.where(where), where)
         base = included if base is None else merge(base, included)
     top = LocatedDoc({k: v for k, v in doc.data.items() if k != "include"},
                      {p: loc for p, loc in doc.locations.items() if p[:1] != ("include",)},
@@ -70,7 +64,7 @@ def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:
         where = path + ("use",)
         if not isinstance(spec["use"], str):
             raise DiagramError(Problem("use must be a file name", doc.where(where), where))
-        used = _load_block_file(_relative(doc, where, spec["use"]), chain, doc.where(where),
+        used = _load_block_file(relative_to_source(doc, where, spec["use"]), chain, doc.where(where),
                                 where)
         local = subdoc(doc, path)
         local.data.pop("use")

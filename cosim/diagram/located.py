@@ -135,6 +135,19 @@ def read_yaml(path: str | Path) -> LocatedDoc:
     return parse_yaml(text, str(path))
 
 
+def relative_to_source(doc: LocatedDoc, path: Path_, text: str) -> Path:
+    """Resolve a file path written at ``path`` relative to the file that wrote it.
+
+    Values from overrides or strings resolve against the working directory.
+    """
+    p = Path(text).expanduser()
+    if p.is_absolute():
+        return p
+    file = doc.where(path).file
+    base = Path(file).parent if file and not file.startswith(("<", "--set")) else Path.cwd()
+    return (base / p).resolve()
+
+
 def subdoc(doc: LocatedDoc, path: Path_) -> LocatedDoc:
     """The part of ``doc`` at ``path`` as a document of its own (locations re-rooted)."""
     value = doc.data

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.diagram.located import LocatedDoc
+from cosim.diagram.located import LocatedDoc, relative_to_source
 from cosim.errors import Location
 
 
@@ -121,7 +121,7 @@ class Diagram:
             path = ("blocks", name)
             fmu = None
             if "fmu" in b:
-                fmu = self._relative_path(b["fmu"], path + ("fmu",))
+                fmu = relative_to_source(self.doc, path + ("fmu",), b["fmu"])
             out.append(BlockSpec(name, b.get("type"), fmu, dict(b.get("parameters") or {}),
                                  b.get("step"), dict(b.get("ports") or {}), b.get("fmi_type"),
                                  int(b.get("substeps", 1)), dict(b.get("energy") or {}),
@@ -156,15 +156,6 @@ class Diagram:
             return RecordSpec(None if sig == "all" else tuple(sig), int(r.get("every", 1)),
                               ("record", "signals"))
         return RecordSpec(None if r == "all" else tuple(r), 1, ("record",))
-
-    def _relative_path(self, text: str, path: tuple) -> Path:
-        """Resolve a path written in YAML relative to the file that wrote it."""
-        p = Path(text).expanduser()
-        if p.is_absolute():
-            return p
-        file = self.where(path).file
-        base = Path(file).parent if file and not file.startswith(("--set", "<")) else Path.cwd()
-        return (base / p).resolve()
 
     # ----------------------------------------------------------------- identity
     def digest(self) -> str:

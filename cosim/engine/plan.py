@@ -352,34 +352,21 @@ class Plan:
 
     def _live_inputs(self, layout: Layout) -> list[set[str]]:
         """Per block, the inputs that a connection or an event can change."""
-        live: list[set[str]] = [set() for _ in self.blocks]
         targets = set(layout.sources)
         for e in self.events:
             if e.input_index is not None:
                 targets.update(int(i) for i in e.input_index)
-        for b, sigs in enumerate(layout.signals):
-            for slot in sigs.values():
-                if slot.direction == "in" and any(slot.start + i in targets
-                                                  for i in range(slot.size)):
-                    live[b].add(slot.name)
-        return live
+        return _signals_touching(layout, targets, "in")
 
     def _live_outputs(self, layout: Layout) -> list[set[str]]:
         """Per block, the outputs that a connection, the recorder or a meter reads."""
         read = {src for src, _, _ in layout.sources.values()}
         read.update(int(i) for i in self.record_index)
         for port in layout.ports:
-            read.update(int(i) for i in port.effort)
-            read.update(int(i) for i in port.flow)
+            read.update(int(i) for i in np.concatenate([port.effort, port.flow]))
             if port.exact_energy is not None:
                 read.add(port.exact_energy)
-        used: list[set[str]] = [set() for _ in self.blocks]
-        for b, sigs in enumerate(layout.signals):
-            for slot in sigs.values():
-                if slot.direction == "out" and any(slot.start + i in read
-                                                   for i in range(slot.size)):
-                    used[b].add(slot.name)
-        return used
+        return _signals_touching(layout, read, "out")
 
     def initialize(self) -> None:
         """Initialise every block at the start time (FMUs leave initialization mode)."""
@@ -400,6 +387,17 @@ class Plan:
     def order(self) -> list[str]:
         """Block names in evaluation order."""
         return [self.blocks[i].name for g in self.groups for i in g]
+
+
+def _signals_touching(layout: Layout, indices: set[int], direction: str) -> list[set[str]]:
+    """Per block, names of its ``direction`` signals with an element in ``indices``."""
+    out: list[set[str]] = [set() for _ in layout.signals]
+    for b, sigs in enumerate(layout.signals):
+        for slot in sigs.values():
+            if slot.direction == direction and any(slot.start + i in indices
+                                                   for i in range(slot.size)):
+                out[b].add(slot.name)
+    return out
 
 
 def _fmu_hint(exc: Exception) -> str | None:
