@@ -19,12 +19,23 @@ them as sequences of FMI calls on value-reference arrays.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from cosim.errors import choices, did_you_mean
 from cosim.ports import Parameter, PowerPort, Signal, power_port
+
+
+#: The largest integer parameter accepted (sizes, counts, seeds).
+MAX_INT = 2 ** 53
+
+#: The most elements one signal may have.
+MAX_SIGNAL_SIZE = 100_000
+
+#: Parameter kinds that are not packed into the numeric parameter vector.
+NON_NUMERIC = ("any", "path")
 
 
 class BlockConfigError(ValueError):
@@ -145,14 +156,14 @@ class Block:
     def parameter_vector(self) -> np.ndarray:
         """The numeric parameters packed in declaration order (float64)."""
         parts = [np.atleast_1d(np.asarray(self.params[p.name], dtype=float)).ravel()
-                 for p in self.parameters if p.kind != "any"]
+                 for p in self.parameters if p.kind not in NON_NUMERIC]
         return np.concatenate(parts) if parts else np.zeros(0)
 
     def parameter_slice(self, name: str) -> slice:
         """Where parameter ``name`` sits in :meth:`parameter_vector`."""
         offset = 0
         for p in self.parameters:
-            if p.kind == "any":
+            if p.kind in NON_NUMERIC:
                 continue
             n = np.size(self.params[p.name])
             if p.name == name:
@@ -225,6 +236,11 @@ class Block:
 
     @staticmethod
     def _coerce(spec: Parameter, value: Any) -> Any:
+        if spec.kind == "path":
+            if not isinstance(value, (str, Path)):
+                raise BlockConfigError(f"parameter '{spec.name}' must be a file path, got "
+                                       f"{value!r}", spec.name)
+            return Path(value)
         if spec.kind == "any":
             return value
         if spec.kind == "bool":
@@ -233,14 +249,30 @@ class Block:
             raise BlockConfigError(f"parameter '{spec.name}' must be true or false, "
                                    f"got {value!r}", spec.name)
         if spec.kind == "int":
-            if isinstance(value, bool) or not float(_number(spec, value)).is_integer():
+            if isinstance(value, bool) or np.ndim(value) != 0 or \
+                    not float(_number(spec, value)).is_integer():
                 raise BlockConfigError(f"parameter '{spec.name}' must be an integer, "
                                        f"got {value!r}", spec.name)
-            return int(_number(spec, value))
+            if abs(value) > MAX_INT:
+                raise BlockConfigError(f"parameter '{spec.name}' = {value!r} is beyond the "
+                                       f"largest integer accepted, {MAX_INT}", spec.name)
+            return int(value)
         arr = np.asarray(_number(spec, value), dtype=float)
         if not np.all(np.isfinite(arr)):
             raise BlockConfigError(f"parameter '{spec.name}' must be finite, got {value!r}",
                                    spec.name)
+        size = spec.size if spec.size is not None else (
+            np.size(spec.default) if np.ndim(spec.default) else 0)
+        if size == "any":
+            if arr.ndim > 1 or arr.size == 0:
+                raise BlockConfigError(f"parameter '{spec.name}' must be a number or a list "
+                                       f"of numbers, got {value!r}", spec.name)
+        elif size == 0 and arr.ndim != 0:
+            raise BlockConfigError(f"parameter '{spec.name}' is a single number, got "
+                                   f"{value!r}", spec.name)
+        elif size and (arr.ndim != 1 or arr.size != size):
+            raise BlockConfigError(f"parameter '{spec.name}' needs {size} numbers, got "
+                                   f"{value!r}", spec.name)
         return float(arr) if arr.ndim == 0 else arr
 
     def _size_of(self, size: int | str) -> int:
@@ -248,9 +280,9 @@ class Block:
             return size
         value = self.params[size]
         n = int(value) if np.ndim(value) == 0 and isinstance(value, int) else int(np.size(value))
-        if n < 1:
+        if not 1 <= n <= MAX_SIGNAL_SIZE:
             raise BlockConfigError(f"parameter '{size}' sets a signal size of {n}; a signal "
-                                   "has at least one element", size)
+                                   f"has 1 to {MAX_SIGNAL_SIZE} elements", size)
         return n
 
     def _resolve_signal(self, s: Signal) -> ResolvedSignal:

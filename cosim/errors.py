@@ -51,7 +51,13 @@ def format_path(path: Sequence[str | int]) -> str:
 def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
     """Return a 'did you mean' suggestion for a misspelt name, or None."""
     candidates = [str(c) for c in candidates]
-    close = difflib.get_close_matches(str(word), candidates, n=1, cutoff=0.6)
+    word = str(word)
+    close = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    # A truncated name ("Sprin") means the candidate it starts, whatever difflib ranks.
+    starts = sorted((c for c in candidates if len(word) >= 3 and c.lower().startswith(
+        word.lower()) and c != word), key=len)
+    if starts:
+        return f"did you mean '{starts[0]}'?"
     if close:
         return f"did you mean '{close[0]}'?"
     return None

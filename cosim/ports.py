@@ -94,10 +94,15 @@ class Parameter:
     unit : str
     description : str
     kind : str
-        ``"float"`` (scalar or array of floats), ``"int"``, ``"bool"``, or
-        ``"any"`` (not numeric; the block interprets it, e.g. a file name).
+        ``"float"`` (scalar or array of floats), ``"int"``, ``"bool"``,
+        ``"path"`` (a file, relative to the YAML file that names it), or
+        ``"any"`` (not numeric; the block interprets it).
     tunable : bool
         Whether a timed event may change it during a run.
+    size : int, "any" or None
+        For ``float`` parameters: the number of elements; ``"any"`` allows a
+        scalar or a vector of any length; None takes the default's size (a
+        scalar default makes a scalar parameter).
     """
 
     name: str
@@ -106,6 +111,7 @@ class Parameter:
     description: str = ""
     kind: str = "float"
     tunable: bool = True
+    size: int | str | None = None
 
 
 @dataclass(frozen=True)

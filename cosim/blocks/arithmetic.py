@@ -54,7 +54,7 @@ class Integrator(Block):
     breaks algebraic loops.
     """
 
-    parameters = (Parameter("x0", 0.0, description="initial value (sets the size)"),)
+    parameters = (Parameter("x0", 0.0, description="initial value (sets the size)", size="any"),)
     inputs = (Signal("u", size="x0", default=None),)
     outputs = (Signal("y", size="x0"),)
 

@@ -17,7 +17,7 @@ BLOCK_TYPES: dict[str, type[Block]] = {}
 
 def register_block(cls: type[Block]) -> type[Block]:
     """Class decorator: make ``cls`` available as ``type: cls.type_name``."""
-    if not cls.type_name:
+    if not cls.__dict__.get("type_name"):
         cls.type_name = cls.__name__
     if cls.type_name in BLOCK_TYPES and BLOCK_TYPES[cls.type_name] is not cls:
         raise ValueError(f"block type '{cls.type_name}' is registered twice")
@@ -56,4 +56,4 @@ def block_type(name: str) -> type[Block]:
         return cls
     raise UnknownBlockType(f"unknown block type '{name}'",
                            did_you_mean(name, BLOCK_TYPES)
-                           or f"registered types: {choices(BLOCK_TYPES)}")
+                           or f"registered types: {choices(BLOCK_TYPES, limit=100)}")

@@ -13,7 +13,8 @@ from cosim.ports import Parameter, Signal
 class Constant(Block):
     """y = value (a scalar or a vector)."""
 
-    parameters = (Parameter("value", 0.0, description="the output value"),)
+    parameters = (Parameter("value", 0.0, description="the output value (scalar or vector)",
+                            size="any"),)
     outputs = (Signal("y", size="value"),)
 
     @staticmethod

@@ -21,6 +21,13 @@ from cosim.diagram.schema import block_source_problems, check_schema
 from cosim.errors import DiagramError, Location, Problem, ProblemCollector
 
 
+#: The longest run, in base steps, that a diagram may ask for.
+MAX_STEPS = 1e9
+
+#: Lists an including file adds to rather than replaces.
+LISTS_THAT_ADD_UP = (("connections",), ("bonds",), ("events",))
+
+
 def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
     if not isinstance(doc.data, dict) or "include" not in doc.data:
         return doc
@@ -33,11 +40,11 @@ def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
     for i, item in enumerate(items):
         where = ("include",) if isinstance(doc.data["include"], str) else ("include", i)
         included = _load_file(relative_to_source(doc, where, item), chain, doc.where(where), where)
-        base = included if base is None else merge(base, included)
+        base = included if base is None else merge(base, included, append=LISTS_THAT_ADD_UP)
     top = LocatedDoc({k: v for k, v in doc.data.items() if k != "include"},
                      {p: loc for p, loc in doc.locations.items() if p[:1] != ("include",)},
                      doc.file)
-    return merge(base, top)
+    return merge(base, top, append=LISTS_THAT_ADD_UP)
 
 
 def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = None,
@@ -54,43 +61,43 @@ def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = 
 
 
 def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:
+    """Replace every block's ``use:`` by the part it names, in place."""
     blocks = doc.data.get("blocks") if isinstance(doc.data, dict) else None
     if not isinstance(blocks, dict):
         return
     for name, spec in list(blocks.items()):
-        if not isinstance(spec, dict) or "use" not in spec:
-            continue
-        path = ("blocks", name)
-        where = path + ("use",)
-        if not isinstance(spec["use"], str):
-            raise DiagramError(Problem("use must be a file name", doc.where(where), where))
-        used = _load_block_file(relative_to_source(doc, where, spec["use"]), chain, doc.where(where),
-                                where)
-        local = subdoc(doc, path)
-        local.data.pop("use")
-        local.locations = {p: loc for p, loc in local.locations.items() if p[:1] != ("use",)}
-        splice(doc, path, merge(used, local))
+        if isinstance(spec, dict) and "use" in spec:
+            path = ("blocks", name)
+            splice(doc, path, _resolve_block(subdoc(doc, path), chain, path))
 
 
-def _load_block_file(path: Path, chain: tuple[Path, ...], named_at: Location,
-                     yaml_path: tuple) -> LocatedDoc:
+def _resolve_block(block: LocatedDoc, chain: tuple[Path, ...], at: tuple) -> LocatedDoc:
+    """A block definition with its ``use:`` (and the part's own) merged in.
+
+    ``at`` is the YAML path of ``block`` in its file, for errors.
+    """
+    if not isinstance(block.data, dict) or "use" not in block.data:
+        return block
+    where = ("use",)
+    if not isinstance(block.data["use"], str):
+        raise DiagramError(Problem("use must be a file name", block.where(where), at + where))
+    path = relative_to_source(block, where, block.data["use"])
     if path in chain:
         cycle = " -> ".join(str(p) for p in chain + (path,))
-        raise DiagramError(Problem(f"use cycle: {cycle}", named_at, yaml_path))
+        raise DiagramError(Problem(f"use cycle: {cycle}", block.where(where), at + where,
+                                   "a part must not use itself, directly or through others"))
     if not path.exists():
-        raise DiagramError(Problem(f"file not found: {path}", named_at, yaml_path,
+        raise DiagramError(Problem(f"file not found: {path}", block.where(where), at + where,
                                    "paths are relative to the file that names them"))
     used = read_yaml(path)
     if not isinstance(used.data, dict):
         raise DiagramError(Problem("a block file must be a mapping (type or fmu, parameters, "
                                    "...)", used.where(()), ()))
-    if "use" in used.data:  # a part that refines another part
-        wrapper = LocatedDoc({"blocks": {"_": used.data}},
-                             {("blocks", "_") + p: loc for p, loc in used.locations.items()},
-                             used.file)
-        _resolve_uses(wrapper, chain + (path,))
-        used = subdoc(wrapper, ("blocks", "_"))
-    return used
+    used = _resolve_block(used, chain + (path,), ())
+    local = LocatedDoc({k: v for k, v in block.data.items() if k != "use"},
+                       {p: loc for p, loc in block.locations.items() if p[:1] != where},
+                       block.file)
+    return merge(used, local)
 
 
 def _time_problems(doc: LocatedDoc) -> list[Problem]:
@@ -106,6 +113,12 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
                                     doc.where(("time", key)), ("time", key)))
     if problems or stop is None or step is None or step <= 0:
         return problems
+    if (stop - start) / step > MAX_STEPS:
+        problems.append(Problem(
+            f"{(stop - start) / step:.3g} base steps of {step} s: more than {MAX_STEPS:.0e}",
+            doc.where(("time", "stop")), ("time", "stop"),
+            "shorten the run or lengthen time.step"))
+        return problems
     if stop <= start:
         problems.append(Problem(f"stop time {stop} is not after start time {start}",
                                 doc.where(("time", "stop")), ("time", "stop"),
@@ -118,11 +131,12 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
             f"{step} s", doc.where(("time", "stop")), ("time", "stop"),
             f"use time.stop = {start + math.ceil(n) * step:g} or another step"))
     for name, b in (doc.data.get("blocks") or {}).items():
-        if isinstance(b, dict) and isinstance(b.get("step"), (int, float)) and b["step"] > 0:
+        if isinstance(b, dict) and isinstance(b.get("step"), (int, float)):
             where = ("blocks", name, "step")
-            if not math.isfinite(b["step"]):
-                problems.append(Problem(f"block step is {b['step']}; it must be a finite "
-                                        "number", doc.where(where), where))
+            if not math.isfinite(b["step"]) or b["step"] > stop - start:
+                problems.append(Problem(f"block step {b['step']} is not a finite number no "
+                                        f"longer than the run ({stop - start} s)",
+                                        doc.where(where), where))
                 continue
             ratio = b["step"] / step
             if ratio < 1 - 1e-9:
@@ -138,6 +152,11 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
     return problems
 
 
+def _is_swap(key: str) -> bool:
+    parts = key.split(".")
+    return len(parts) == 3 and parts[0] == "blocks" and parts[2] == "use"
+
+
 def load_doc(doc: LocatedDoc, source: Path | None = None,
              overrides: Mapping[str, Any] | None = None) -> Diagram:
     """Turn a parsed document into a checked :class:`Diagram`.
@@ -148,11 +167,16 @@ def load_doc(doc: LocatedDoc, source: Path | None = None,
         With every structural problem found.
     """
     chain = (source,) if source else ()
-    doc = _resolve_includes(doc, chain)
-    _resolve_uses(doc, chain)
     overrides = dict(overrides or {})
-    if overrides:
-        apply_overrides(doc, overrides)
+    doc = _resolve_includes(doc, chain)
+    # An override of a block's `use:` swaps the part before parts are read.
+    swaps = {k: v for k, v in overrides.items() if _is_swap(k)}
+    if swaps:
+        apply_overrides(doc, swaps)
+    _resolve_uses(doc, chain)
+    rest = {k: v for k, v in overrides.items() if not _is_swap(k)}
+    if rest:
+        apply_overrides(doc, rest)
     collected = ProblemCollector()
     collected.problems.extend(check_schema(doc))
     if not collected.problems:

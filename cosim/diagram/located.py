@@ -159,7 +159,7 @@ def subdoc(doc: LocatedDoc, path: Path_) -> LocatedDoc:
     return LocatedDoc(copy.deepcopy(value), locations, doc.file)
 
 
-def merge(base: LocatedDoc, top: LocatedDoc) -> LocatedDoc:
+def merge(base: LocatedDoc, top: LocatedDoc, append: tuple = ()) -> LocatedDoc:
     """Deep-merge ``top`` over ``base``: mappings merge, anything else is replaced.
 
     Parameters
@@ -168,6 +168,9 @@ def merge(base: LocatedDoc, top: LocatedDoc) -> LocatedDoc:
         The included (lower priority) document.
     top : LocatedDoc
         The including document; its values win.
+    append : tuple of paths
+        Lists at these paths are concatenated (base items first) instead of
+        replaced: a diagram's connections add to those of the file it includes.
 
     Returns
     -------
@@ -185,7 +188,16 @@ def merge(base: LocatedDoc, top: LocatedDoc) -> LocatedDoc:
                 locations[p] = loc
         return copy.deepcopy(value)
 
+    def extend(b: list, t: list, path: Path_) -> list:
+        offset = len(b)
+        for p, loc in top.locations.items():
+            if len(p) > len(path) and p[:len(path)] == path and isinstance(p[len(path)], int):
+                locations[path + (p[len(path)] + offset,) + p[len(path) + 1:]] = loc
+        return b + copy.deepcopy(t)
+
     def walk(b: Any, t: Any, path: Path_) -> Any:
+        if path in append and isinstance(b, list) and isinstance(t, list):
+            return extend(b, t, path)
         if isinstance(b, dict) and isinstance(t, dict):
             out = dict(b)
             for key, value in t.items():

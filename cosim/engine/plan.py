@@ -159,7 +159,7 @@ class Plan:
                         raise BlockConfigError("'ports:' declares power ports of FMUs; native "
                                                f"block type {spec.type} declares its own",
                                                None, "remove 'ports:'")
-                    block = cls(spec.name, spec.parameters, step)
+                    block = cls(spec.name, self._resolve_paths(cls, spec), step)
             except UnknownBlockType as exc:
                 self.failed.add(spec.name)
                 problems.add(exc.message, self.diagram.where(spec.path + ("type",)),
@@ -179,6 +179,16 @@ class Plan:
                 continue
             block.rate_ratio = int(round(step / self.base_step))
             self.blocks.append(block)
+
+    def _resolve_paths(self, cls, spec) -> dict:
+        """Parameters of kind ``path``, made relative to the YAML file that wrote them."""
+        from cosim.diagram.located import relative_to_source
+        params = dict(spec.parameters)
+        for p in cls.parameters:
+            if p.kind == "path" and isinstance(params.get(p.name), str):
+                where = spec.path + ("parameters", p.name)
+                params[p.name] = relative_to_source(self.diagram.doc, where, params[p.name])
+        return params
 
     # ----------------------------------------------------------------- order
     def _schedule(self, layout: Layout, problems: ProblemCollector) -> None:
