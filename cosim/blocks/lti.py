@@ -1,0 +1,174 @@
+"""Linear time-invariant blocks discretised by python-control at the block's step.
+
+python-control is imported when a linear block is first configured (it takes
+about a second), not when cosim is imported.
+
+One mechanism serves every linear block (filters, human impedances, sensor
+dynamics): a continuous or discrete python-control system becomes
+x+ = A x + B u, y = C x + D u at the block's step, replicated over
+``channels`` independent channels (a 2-D force filtered per axis).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim.block import Block, BlockConfigError, PowerPortDecl
+from cosim.blocks.registry import register_block
+from cosim.ports import Parameter, Signal
+
+
+def _system_from(spec, name: str):
+    """A python-control system from ``{num, den}``, ``{A, B, C, D}`` or a system object."""
+    import control  # takes a second to import: only when a linear block is used
+    if isinstance(spec, (control.TransferFunction, control.StateSpace)):
+        return spec
+    if not isinstance(spec, dict):
+        raise BlockConfigError(f"parameter '{name}' must be a mapping with num/den or "
+                               "A/B/C/D", name)
+    try:
+        if "num" in spec or "den" in spec:
+            return control.tf(spec["num"], spec["den"], spec.get("dt", 0))
+        if "A" in spec:
+            return control.ss(spec["A"], spec["B"], spec["C"], spec["D"], spec.get("dt", 0))
+    except KeyError as exc:
+        raise BlockConfigError(f"parameter '{name}' lacks {exc}", name) from None
+    except (ValueError, TypeError) as exc:
+        raise BlockConfigError(f"parameter '{name}' does not define a system: {exc}",
+                               name) from None
+    raise BlockConfigError(f"parameter '{name}' needs num and den, or A, B, C and D", name)
+
+
+@register_block
+class LTI(Block):
+    """A linear system y = G u, discretised at the block step.
+
+    Parameters (YAML)
+    -----------------
+    system : mapping
+        ``{num: [...], den: [...]}`` (transfer function, descending powers of s)
+        or ``{A, B, C, D}`` (state space); add ``dt: STEP`` for a discrete one.
+    channels : int
+        Independent copies of the system (inputs and outputs side by side).
+    method : str
+        Discretisation of ``control.sample_system``: zoh, foh, tustin, ...
+    """
+
+    parameters = (
+        Parameter("system", None, kind="any", tunable=False,
+                  description="transfer function {num, den} or state space {A, B, C, D}"),
+        Parameter("channels", 1, kind="int", tunable=False),
+        Parameter("method", "zoh", kind="any", tunable=False,
+                  description="discretisation: zoh, foh, tustin, bilinear, euler, ..."),
+    )
+
+    def continuous_system(self):
+        """The system before discretisation (subclasses build theirs)."""
+        return _system_from(self.params["system"], "system")
+
+    def configure(self) -> None:
+        import control
+        sys = control.ss(self.continuous_system())
+        if self.params["channels"] < 1:
+            raise BlockConfigError("channels must be at least 1", "channels")
+        if sys.dt not in (0, None) and not math.isclose(sys.dt, self.step):
+            raise BlockConfigError(f"the discrete system has dt = {sys.dt} s but the block "
+                                   f"steps at {self.step} s", "system",
+                                   f"set step: {sys.dt} on the block")
+        if not sys.dt:
+            try:
+                sys = control.sample_system(sys, self.step, method=self.params["method"])
+            except (ValueError, TypeError) as exc:
+                raise BlockConfigError(f"cannot discretise: {exc}", "method",
+                                       "use zoh, foh, tustin or euler") from None
+        k = self.params["channels"]
+        eye = np.eye(k)
+        self.A, self.B = np.kron(eye, sys.A), np.kron(eye, sys.B)
+        self.C, self.D = np.kron(eye, sys.C), np.kron(eye, sys.D)
+        self.discrete = sys
+        self._m, self._q = sys.ninputs * k, sys.noutputs * k
+
+    def declared_inputs(self):
+        return (Signal("u", self._m, self.input_unit, 0.0),)
+
+    def declared_outputs(self):
+        return (Signal("y", self._q, self.output_unit, None, bool(np.any(self.D))),)
+
+    input_unit = ""
+    output_unit = ""
+
+    def num_states(self) -> int:
+        return self.A.shape[0]
+
+    def parameter_vector(self) -> np.ndarray:
+        return np.concatenate([self.A.ravel(), self.B.ravel(), self.C.ravel(), self.D.ravel()])
+
+    def set_parameter(self, name, value, p) -> None:
+        raise BlockConfigError(f"parameter '{name}' of {self.type_name} cannot change during "
+                               "a run", name)
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        n, m, q = x.shape[0], u.shape[0], y.shape[0]
+        o = n * n + n * m
+        C = p[o:o + q * n].reshape(q, n)
+        D = p[o + q * n:o + q * n + q * m].reshape(q, m)
+        y[:] = C @ x + D @ u
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        n, m = x.shape[0], u.shape[0]
+        A = p[:n * n].reshape(n, n)
+        B = p[n * n:n * n + n * m].reshape(n, m)
+        x[:] = A @ x + B @ u
+
+
+@register_block
+class LowPass(LTI):
+    """First-order low-pass filter 1 / (s / (2 pi f_c) + 1), per channel, ZOH-exact."""
+
+    parameters = (
+        Parameter("cutoff", None, "Hz", "corner frequency f_c", tunable=False),
+        Parameter("channels", 1, kind="int", tunable=False),
+        Parameter("method", "zoh", kind="any", tunable=False),
+    )
+
+    def continuous_system(self):
+        import control
+        fc = self.params["cutoff"]
+        if fc <= 0:
+            raise BlockConfigError("cutoff must be > 0 Hz", "cutoff")
+        return control.tf([1.0], [1.0 / (2.0 * math.pi * fc), 1.0])
+
+
+@register_block
+class LtiImpedance(LTI):
+    """A human (or any environment) as a linear impedance: F = -Z(s) v per axis.
+
+    ``system`` is Z(s) (force per velocity, e.g. ``{num: [b, k], den: [1, 0]}`` for
+    a spring k and damper b), applied to each of ``channels`` axes. The port
+    ``hand`` takes the tip velocity and gives the force on the robot; a
+    positive-real Z takes energy in (P_in = v . Z v).
+    """
+
+    input_unit = "m/s"
+    output_unit = "N"
+    power_ports = (PowerPortDecl("hand", "LinearMechanicalPort", effort="F", flow="v"),)
+    parameters = (
+        Parameter("system", None, kind="any", tunable=False,
+                  description="impedance Z(s) = F/v: {num, den} or {A, B, C, D}"),
+        Parameter("channels", 2, kind="int", tunable=False),
+        Parameter("method", "zoh", kind="any", tunable=False),
+    )
+
+    def configure(self) -> None:
+        super().configure()
+        self.C, self.D = -self.C, -self.D  # F = -Z v
+
+    def declared_inputs(self):
+        return (Signal("v", self._m, self.input_unit, 0.0),)
+
+    def declared_outputs(self):
+        return (Signal("F", self._q, self.output_unit, None, bool(np.any(self.D))),)
