@@ -1,0 +1,11 @@
+# The master robot of Lee & Li, Section VI, as a reusable part:
+# `use: robots/lee_li_master.yaml`. A 2-link planar arm (no gravity) on the
+# planar2link FMU; inertia parameters and link lengths from PAPER_NOTES item 2
+# (/work/shared/PAPER_NOTES.md): M = [[a + 2 b c2, d + b c2], [d + b c2, d]].
+# Friction is off (viscous_i, coulomb_i = 0) unless a diagram sets it.
+fmu: ../../fmus/planar2link
+parameters: {a: 0.0889, b: 0.0072, d: 0.0113, l1: 0.14, l2: 0.14}   # kg m^2, m; PAPER_NOTES item 2
+energy: {stored: E_kinetic, dissipated: E_dissipated}
+ports:
+  actuator: {kind: AngularMechanicalPort, effort: [tau_1, tau_2], flow: [qd_1, qd_2], energy: E_actuator}
+  tip: {kind: LinearMechanicalPort, effort: [F_x, F_y], flow: [v_x, v_y], energy: E_tip}
