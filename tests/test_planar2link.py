@@ -168,8 +168,11 @@ def test_parts_carry_the_paper_parameters():
         part = YAML(typ="safe").load(PARTS / f"lee_li_{name}.yaml")
         assert part["parameters"] == params
         assert part["energy"] == {"stored": "E_kinetic", "dissipated": "E_dissipated"}
-        assert part["ports"]["actuator"]["effort"] == ["tau_1", "tau_2"]
-        assert part["ports"]["tip"]["flow"] == ["v_x", "v_y"]
+        assert part["vectors"]["tau"] == ["tau_1", "tau_2"]
+        assert part["vectors"]["v"] == ["v_x", "v_y"]
+        assert part["ports"]["actuator"] == {"kind": "AngularMechanicalPort", "effort": "tau",
+                                             "flow": "qd", "energy": "E_actuator"}
+        assert part["ports"]["tip"]["flow"] == "v"
 
 
 def test_model_exchange_matches_co_simulation(fmu):
@@ -376,8 +379,9 @@ blocks:
         assert np.max(np.abs(e - e[0])) < 1e-9 * e[0]
         # two instances of one FMU do not share state: each equals its own solo run
         solo = simulate(fmu, p, stop=5.0, q0_1=q0[0], q0_2=q0[1], qd0_1=qd0[0], qd0_2=qd0[1])
-        for var in ("q_1", "q_2", "qd_1", "qd_2", "E_kinetic"):
-            np.testing.assert_array_equal(r[f"{name}.{var}"], solo[var])
+        for var, column in (("q_1", "q[0]"), ("q_2", "q[1]"), ("qd_1", "qd[0]"),
+                            ("qd_2", "qd[1]"), ("E_kinetic", "E_kinetic")):
+            np.testing.assert_array_equal(r[f"{name}.{column}"], solo[var])
         assert r.port_energy[f"{name}.actuator"] == 0.0 and r.port_energy[f"{name}.tip"] == 0.0
     assert r["master.E_kinetic"][0] != r["slave.E_kinetic"][0]
 
@@ -391,7 +395,7 @@ blocks:
     parameters: {{qd0_1: 0.5, viscous_1: 0.002, coulomb_2: 0.002, n_substeps: 2}}
   drive: {{type: Sine, parameters: {{amplitude: 0.03, frequency: 0.7}}}}
 connections:
-  - {{from: drive.y, to: arm.tau_1}}
+  - {{from: drive.y, to: "arm.tau[0]"}}
 """).run()
     assert r.ok
     exact = r["arm.E_actuator"]

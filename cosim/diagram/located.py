@@ -106,10 +106,10 @@ def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
         if exc.context and opened is not None and opened is not mark and (
                 opened.line, opened.column) != (mark.line, mark.column):
             what += f" ({exc.context} at line {opened.line + 1}, column {opened.column + 1})"
-        raise DiagramError(Problem(
-            f"malformed YAML: {what}", loc,
-            suggestion="check indentation, colons after keys and matching quotes/brackets"),
-        ) from None
+        hint = "check indentation, colons after keys and matching quotes/brackets"
+        if "got '['" in what and "flow mapping" in what:
+            hint = ('inside { } a reference with brackets must be quoted: to: "arm.q[0]"')
+        raise DiagramError(Problem(f"malformed YAML: {what}", loc, suggestion=hint)) from None
     except YAMLError as exc:  # pragma: no cover - ruamel raises marked errors for syntax
         raise DiagramError(Problem(f"malformed YAML: {exc}", Location(file))) from None
     locations = {(): Location(file, 1, 1)}

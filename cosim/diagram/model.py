@@ -39,6 +39,7 @@ class BlockSpec:
     fmi_type: str | None
     substeps: int
     energy: dict
+    vectors: dict
     path: tuple
 
 
@@ -125,7 +126,7 @@ class Diagram:
             out.append(BlockSpec(name, b.get("type"), fmu, dict(b.get("parameters") or {}),
                                  b.get("step"), dict(b.get("ports") or {}), b.get("fmi_type"),
                                  int(b.get("substeps", 1)), dict(b.get("energy") or {}),
-                                 path))
+                                 dict(b.get("vectors") or {}), path))
         return out
 
     @property

@@ -44,6 +44,8 @@ BLOCK = {
         "fmi_type": {"enum": ["CoSimulation", "ModelExchange"]},
         "substeps": {"type": "integer", "minimum": 1},
         "ports": {"type": "object", "additionalProperties": POWER_PORT},
+        "vectors": {"type": "object", "additionalProperties": {
+            "type": "array", "items": {"type": "string"}, "minItems": 1}},
         "energy": {
             "type": "object",
             "additionalProperties": False,

@@ -152,13 +152,14 @@ class Plan:
                     from cosim.fmu.block import FmuBlock  # fmpy only when an FMU is used
                     block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
                                      spec.fmi_type, spec.substeps, spec.energy.get("stored"),
-                                     spec.energy.get("dissipated"))
+                                     spec.energy.get("dissipated"), spec.vectors)
                 else:
                     cls = block_type(spec.type)
-                    if spec.ports:
-                        raise BlockConfigError("'ports:' declares power ports of FMUs; native "
-                                               f"block type {spec.type} declares its own",
-                                               None, "remove 'ports:'")
+                    for key in ("ports", "vectors", "energy"):
+                        if getattr(spec, key):
+                            raise BlockConfigError(
+                                f"'{key}:' describes FMUs; native block type {spec.type} "
+                                "declares its own", None, f"remove '{key}:'")
                     block = cls(spec.name, self._resolve_paths(cls, spec), step)
             except UnknownBlockType as exc:
                 self.failed.add(spec.name)

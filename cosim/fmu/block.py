@@ -17,7 +17,7 @@ import numpy as np
 from fmpy import extract
 
 from cosim.block import Block, BlockConfigError
-from cosim.errors import FmuError
+from cosim.errors import FmuError, choices, did_you_mean
 from cosim.fmu.build import resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
 from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange, pointer, vr_array
@@ -62,12 +62,15 @@ class FmuBlock(Block):
         RK4 steps per communication step for model exchange.
     stored_energy, dissipated_energy : str, optional
         Output variables carrying the stored and dissipated energy [J].
+    vectors : dict, optional
+        ``{name: [var, var, ...]}``: scalar FMU variables of one causality, type
+        and unit grouped into one vector signal (``q: [q_1, q_2]``).
     """
 
     type_name = "FMU"
 
     def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
-                 substeps=1, stored_energy=None, dissipated_energy=None):
+                 substeps=1, stored_energy=None, dissipated_energy=None, vectors=None):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
@@ -76,15 +79,20 @@ class FmuBlock(Block):
         self.stored_energy = stored_energy
         self.dissipated_energy = dissipated_energy
         self._port_specs = dict(ports or {})
-        by_kind = lambda v: _ORDER[v.kind]  # noqa: E731
-        self._in_vars = sorted(self.iface.inputs, key=by_kind)
-        self._out_vars = sorted(self.iface.outputs, key=by_kind)
+        #: FMU variable name -> (signal name, element) once vectors are grouped.
+        self.element_of: dict[str, tuple[str, int]] = {}
+        groups_in, groups_out = self._group(dict(vectors or {}))
+        self._in_vars = [v for _, vs in groups_in for v in vs]
+        self._out_vars = [v for _, vs in groups_out for v in vs]
         self.inputs = tuple(
-            Signal(v.name, 1, v.unit, v.start if v.start is not None else 0.0, False,
-                   v.description, v.kind) for v in self._in_vars)
+            Signal(name, len(vs), vs[0].unit,
+                   [v.start if v.start is not None else 0.0 for v in vs], False,
+                   vs[0].description if len(vs) == 1 else f"{', '.join(v.name for v in vs)}",
+                   vs[0].kind) for name, vs in groups_in)
         self.outputs = tuple(
-            Signal(v.name, 1, v.unit, None, self.iface.feedthrough.get(v.name, ()),
-                   v.description, v.kind) for v in self._out_vars)
+            Signal(name, len(vs), vs[0].unit, None, self._feedthrough(vs),
+                   vs[0].description if len(vs) == 1 else f"{', '.join(v.name for v in vs)}",
+                   vs[0].kind) for name, vs in groups_out)
         kinds = {"Real": "float", "Integer": "int", "Boolean": "bool"}
         self.parameters = tuple(
             Parameter(v.name, v.start if v.start is not None else 0.0, v.unit, v.description,
@@ -96,6 +104,57 @@ class FmuBlock(Block):
         super().__init__(name, parameters, step)
 
     # ----------------------------------------------------------------- declarations
+    def _group(self, vectors: dict) -> tuple[list, list]:
+        """Signals as (name, [variables]) per direction: declared vectors, then scalars.
+
+        Within a direction, Real signals come first so that one fmi*GetReal call
+        fills the block's outputs in place.
+        """
+        by_name = {v.name: v for v in self.iface.inputs + self.iface.outputs}
+        grouped: dict[str, str] = {}
+        for vec, names in vectors.items():
+            if isinstance(names, str) or not names:
+                raise BlockConfigError(f"vector '{vec}' must list FMU variables", None)
+            members = []
+            for n in names:
+                if n not in by_name:
+                    raise BlockConfigError(
+                        f"vector '{vec}': {self.fmu_path.name} has no input or output '{n}'",
+                        None, did_you_mean(n, by_name) or f"variables: {choices(by_name)}")
+                if n in grouped:
+                    raise BlockConfigError(f"variable '{n}' is in vectors '{grouped[n]}' and "
+                                           f"'{vec}'", None)
+                grouped[n] = vec
+                members.append(by_name[n])
+            kinds = {(m.causality, m.kind, m.unit) for m in members}
+            if len(kinds) > 1:
+                raise BlockConfigError(f"vector '{vec}' mixes variables of different "
+                                       f"causality, type or unit: {sorted(kinds)}", None)
+            if vec in by_name and vec not in names:
+                raise BlockConfigError(f"vector '{vec}' has the name of a variable", None)
+        out = []
+        for variables in (self.iface.inputs, self.iface.outputs):
+            signals, seen = [], set()
+            for v in variables:
+                name = grouped.get(v.name)
+                if name is None:
+                    signals.append((v.name, [v]))
+                elif name not in seen:
+                    seen.add(name)
+                    signals.append((name, [by_name[n] for n in vectors[name]]))
+            signals.sort(key=lambda sig: _ORDER[sig[1][0].kind])
+            for sig_name, vs in signals:
+                for i, v in enumerate(vs):
+                    self.element_of[v.name] = (sig_name, i)
+            out.append(signals)
+        return out[0], out[1]
+
+    def _feedthrough(self, variables) -> tuple[str, ...]:
+        """Input signals that any of ``variables`` depends on directly."""
+        deps = {self.element_of[i][0] for v in variables
+                for i in self.iface.feedthrough.get(v.name, ())}
+        return tuple(sorted(deps))
+
     def _choose_interface(self, wanted: str | None) -> str:
         offered = list(self.iface.model_identifiers)
         if self.iface.fmi_version.startswith("3") and "ModelExchange" in offered \
@@ -119,12 +178,19 @@ class FmuBlock(Block):
                                f"{v.fmi_type}; cosim exchanges {', '.join(SUPPORTED_TYPES)}")
 
     def declared_power_ports(self) -> tuple[PowerPort, ...]:
+        sizes = {s.name: s.size for s in self.input_signals + self.output_signals}
         ports = []
         for name, spec in self._port_specs.items():
             elements = {}
             for role in ("effort", "flow"):
                 names = spec[role] if isinstance(spec[role], list) else [spec[role]]
-                elements[role] = tuple((n, 0) for n in names)
+                chosen = []
+                for n in names:
+                    if n in self.element_of:  # an FMU variable, perhaps inside a vector
+                        chosen.append(self.element_of[n])
+                    else:                     # a vector signal (or a name the plan rejects)
+                        chosen.extend((n, i) for i in range(sizes.get(n, 1)))
+                elements[role] = tuple(chosen)
             ports.append(PowerPort(name, spec["kind"], elements["effort"], elements["flow"],
                                    spec.get("energy")))
         return tuple(ports)
@@ -164,7 +230,7 @@ class FmuBlock(Block):
             if not vs:
                 continue
             ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
-                          names=frozenset(v.name for v in vs))
+                          names=frozenset(self.element_of[v.name][0] for v in vs))
             if kind == "Real":
                 ch.ptr = pointer(view[offset:offset + len(vs)])
             else:

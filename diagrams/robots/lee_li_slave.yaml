@@ -6,6 +6,13 @@
 fmu: ../../fmus/planar2link
 parameters: {a: 3.74, b: 0.2095, d: 0.286, l1: 0.38, l2: 0.36}   # kg m^2, m; PAPER_NOTES item 2
 energy: {stored: E_kinetic, dissipated: E_dissipated}
+vectors:                       # the FMU's scalars as the vectors the other blocks use
+  tau: [tau_1, tau_2]          # joint torques in [N.m]
+  F: [F_x, F_y]                # Cartesian force on the tip in [N]
+  q: [q_1, q_2]                # joint angles [rad]
+  qd: [qd_1, qd_2]             # joint velocities [rad/s]
+  p: [p_x, p_y]                # tip position [m]
+  v: [v_x, v_y]                # tip velocity [m/s]
 ports:
-  actuator: {kind: AngularMechanicalPort, effort: [tau_1, tau_2], flow: [qd_1, qd_2], energy: E_actuator}
-  tip: {kind: LinearMechanicalPort, effort: [F_x, F_y], flow: [v_x, v_y], energy: E_tip}
+  actuator: {kind: AngularMechanicalPort, effort: tau, flow: qd, energy: E_actuator}
+  tip: {kind: LinearMechanicalPort, effort: F, flow: v, energy: E_tip}
