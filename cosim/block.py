@@ -112,6 +112,11 @@ class Block:
     power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
     stored_energy: ClassVar[str | None] = None
     dissipated_energy: ClassVar[str | None] = None
+    #: A discrete-time block (a filter's difference equation, a delay line, a sampled
+    #: controller) updates with the inputs sampled at t_n, the ones its outputs saw.
+    #: A continuous-time block integrates over [t_n, t_n+1] and, under Gauss-Seidel,
+    #: takes the newest inputs of the blocks updated before it.
+    discrete_time: ClassVar[bool] = False
     #: Inputs that a connection or an event can change; the plan sets it before bind().
     live_inputs: frozenset = frozenset()
     #: Outputs that something reads (a connection, the recorder, a power meter).

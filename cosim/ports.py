@@ -16,7 +16,7 @@ conserves power exactly: what one side sends, the other receives.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
 
@@ -76,6 +76,7 @@ class Signal:
     name: str
     size: int | str = 1
     unit: str = ""
+    _: KW_ONLY
     default: Any = 0.0
     feedthrough: bool | tuple = False
     description: str = ""

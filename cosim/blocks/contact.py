@@ -40,11 +40,11 @@ class Wall(Block):
                   description="kelvin_voigt or hunt_crossley"),
     )
     inputs = (
-        Signal("p", 2, "m", None, description="tip position"),
-        Signal("v", 2, "m/s", None, description="tip velocity"),
+        Signal("p", 2, "m", default=None, description="tip position"),
+        Signal("v", 2, "m/s", default=None, description="tip velocity"),
     )
     outputs = (
-        Signal("F", 2, "N", True, description="contact force on the robot"),
+        Signal("F", 2, "N", feedthrough=True, description="contact force on the robot"),
         Signal("E_stored", 1, "J", feedthrough=("p",)),
         Signal("E_dissipated", 1, "J"),
         Signal("penetration", 1, "m", feedthrough=("p",)),
@@ -125,7 +125,9 @@ class FreeSpace(Block):
     """No environment: the tip moves freely (zero force, a port for the audit)."""
 
     parameters = (Parameter("size", 2, kind="int", tunable=False),)
-    inputs = (Signal("v", "size", "m/s", 0.0),)
+    # p is accepted (and not used) so that every environment has the same inputs.
+    inputs = (Signal("p", "size", "m", description="tip position (not used)"),
+              Signal("v", "size", "m/s"))
     outputs = (Signal("F", "size", "N"),)
     power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
 

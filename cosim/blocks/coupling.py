@@ -26,13 +26,15 @@ class JointCoupling(Block):
         Parameter("joints", 2, kind="int", tunable=False),
     )
     inputs = (
-        Signal("q_master", "joints", "rad", None), Signal("qd_master", "joints", "rad/s", None),
-        Signal("q_slave", "joints", "rad", None), Signal("qd_slave", "joints", "rad/s", None),
+        Signal("q_master", "joints", "rad", default=None),
+        Signal("qd_master", "joints", "rad/s", default=None),
+        Signal("q_slave", "joints", "rad", default=None),
+        Signal("qd_slave", "joints", "rad/s", default=None),
     )
     outputs = (
-        Signal("tau_master", "joints", "N.m", True, "torque on the master"),
-        Signal("tau_slave", "joints", "N.m", True, "torque on the slave"),
-        Signal("E_stored", 1, "J", ("q_master", "q_slave")),
+        Signal("tau_master", "joints", "N.m", feedthrough=True, description="torque on the master"),
+        Signal("tau_slave", "joints", "N.m", feedthrough=True, description="torque on the slave"),
+        Signal("E_stored", 1, "J", feedthrough=("q_master", "q_slave")),
         Signal("E_dissipated", 1, "J"),
     )
     power_ports = (

@@ -23,6 +23,7 @@ from cosim.ports import Parameter, Signal
 class DelayLine(Block):
     """y(t) = u(t - delay) for ``channels`` signals."""
 
+    discrete_time = True
     parameters = (
         Parameter("delay", 0.0, "s", "current delay (tunable: a timed event may change it)"),
         Parameter("max_delay", 1.0, "s", "longest delay the run may ask for", tunable=False),

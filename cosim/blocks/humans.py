@@ -1,7 +1,10 @@
 """Human operators at the master's tip: every one a LinearMechanicalPort called ``hand``.
 
 The hand port is an impedance: the human reads the tip velocity and applies a
-force to the robot, so the power into the human is -F . v.
+force to the robot, so the power into the human is -F . v. Every human takes the
+same inputs, the tip position ``p`` and velocity ``v``, and gives the force ``F``
+(a model that has no use for ``p`` accepts it all the same), so one human
+replaces another in a diagram with one line.
 
 * :class:`IntentHuman` pulls the hand toward an intended trajectory through a
   spring-damper (the arm's impedance), with minimum-jerk segments between
@@ -66,9 +69,9 @@ class IntentHuman(Block):
         Parameter("phases", (), kind="any", tunable=False,
                   description="[{from: s, to: s, mode: hold|release, push: [fx, fy]}, ...]"),
     )
-    inputs = (Signal("p", 2, "m", None, description="tip position"),
-              Signal("v", 2, "m/s", None, description="tip velocity"))
-    outputs = (Signal("F", 2, "N", True, description="force of the hand on the robot"),
+    inputs = (Signal("p", 2, "m", default=None, description="tip position"),
+              Signal("v", 2, "m/s", default=None, description="tip velocity"))
+    outputs = (Signal("F", 2, "N", feedthrough=True, description="force of the hand on the robot"),
                Signal("p_intent", 2, "m", description="intended position"),
                Signal("grip", 1, "", description="1 holding, 0 released"))
     power_ports = HAND
@@ -160,8 +163,10 @@ class PassiveHand(Block):
         Parameter("start", (0.0, 0.2), "m", "initial hand position (the initial tip position)"),
         Parameter("substeps", 4, kind="int", tunable=False),
     )
-    inputs = (Signal("v", 2, "m/s", None, description="tip velocity"),)
-    outputs = (Signal("F", 2, "N", ("v",), description="force of the hand on the robot"),
+    inputs = (Signal("p", 2, "m", description="tip position (not used)"),
+              Signal("v", 2, "m/s", default=None, description="tip velocity"))
+    outputs = (Signal("F", 2, "N", feedthrough=("v",),
+                      description="force of the hand on the robot"),
                Signal("x_hand", 2, "m"),
                Signal("E_stored", 1, "J"),
                Signal("E_dissipated", 1, "J"))
@@ -202,7 +207,7 @@ class PassiveHand(Block):
     def output(t, u, x, p, y):
         kg, bg, k, m = p[3], p[4], p[1], p[0]
         for i in range(2):
-            y[i] = kg * x[4 + i] + bg * (x[2 + i] - u[i])
+            y[i] = kg * x[4 + i] + bg * (x[2 + i] - u[2 + i])
         y[2], y[3] = x[0], x[1]
         y[4] = 0.5 * m * (x[2] ** 2 + x[3] ** 2) + 0.5 * k * (
             (x[0] - p[5]) ** 2 + (x[1] - p[6]) ** 2) + 0.5 * kg * (x[4] ** 2 + x[5] ** 2)
@@ -212,15 +217,16 @@ class PassiveHand(Block):
     def update(t, h, u, x, p):
         n = int(p[9])
         dt = h / n
+        v = u[2:4]
         k1, k2, k3, k4, xs = (np.empty(7) for _ in range(5))
         for _ in range(n):
-            PassiveHand._rates(x, u, p, k1)
+            PassiveHand._rates(x, v, p, k1)
             xs[:] = x + 0.5 * dt * k1
-            PassiveHand._rates(xs, u, p, k2)
+            PassiveHand._rates(xs, v, p, k2)
             xs[:] = x + 0.5 * dt * k2
-            PassiveHand._rates(xs, u, p, k3)
+            PassiveHand._rates(xs, v, p, k3)
             xs[:] = x + dt * k3
-            PassiveHand._rates(xs, u, p, k4)
+            PassiveHand._rates(xs, v, p, k4)
             x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
@@ -238,7 +244,8 @@ class RecordedForce(Block):
                   description="time column, then one column per force component"),
         Parameter("scale", 1.0, "", "factor applied to the recorded force"),
     )
-    inputs = (Signal("v", 2, "m/s", 0.0, description="tip velocity"),)
+    inputs = (Signal("p", 2, "m", description="tip position (not used)"),
+              Signal("v", 2, "m/s", description="tip velocity"))
     outputs = (Signal("F", 2, "N", description="recorded force on the robot"),)
     power_ports = HAND
 

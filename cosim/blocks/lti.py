@@ -56,6 +56,7 @@ class LTI(Block):
         Discretisation of ``control.sample_system``: zoh, foh, tustin, ...
     """
 
+    discrete_time = True
     parameters = (
         Parameter("system", None, kind="any", tunable=False,
                   description="transfer function {num, den} or state space {A, B, C, D}"),
@@ -91,10 +92,10 @@ class LTI(Block):
         self._m, self._q = sys.ninputs * k, sys.noutputs * k
 
     def declared_inputs(self):
-        return (Signal("u", self._m, self.input_unit, 0.0),)
+        return (Signal("u", self._m, self.input_unit),)
 
     def declared_outputs(self):
-        return (Signal("y", self._q, self.output_unit, None, bool(np.any(self.D))),)
+        return (Signal("y", self._q, self.output_unit, feedthrough=bool(np.any(self.D))),)
 
     input_unit = ""
     output_unit = ""
@@ -168,7 +169,20 @@ class LtiImpedance(LTI):
         self.C, self.D = -self.C, -self.D  # F = -Z v
 
     def declared_inputs(self):
-        return (Signal("v", self._m, self.input_unit, 0.0),)
+        # p is accepted (and not used) so that every human has the same inputs.
+        return (Signal("p", self._m, "m", description="tip position (not used)"),
+                Signal("v", self._m, self.input_unit))
 
     def declared_outputs(self):
-        return (Signal("F", self._q, self.output_unit, None, bool(np.any(self.D))),)
+        return (Signal("F", self._q, self.output_unit, feedthrough=("v",) if np.any(self.D)
+                       else False),)
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        m = u.shape[0] // 2
+        LTI.output(t, u[m:], x, p, y)
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        m = u.shape[0] // 2
+        LTI.update(t, h, u[m:], x, p)

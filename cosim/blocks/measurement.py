@@ -40,6 +40,7 @@ def gaussian(seed: int, counter: int, channel: int) -> float:
 class Measurement(Block):
     """A sensor's corruption of ``channels`` signals (any unit)."""
 
+    discrete_time = True
     parameters = (
         Parameter("channels", 1, kind="int", tunable=False),
         Parameter("bias", 0.0, description="added offset (scalar or one per channel)",

@@ -8,9 +8,10 @@ Per base step n, at time t_n:
    outputs in between: zero-order hold);
 3. observers take the outputs at t_n (recording, power metering);
 4. update pass: every due block advances its state from t_n to t_{n+k}.
-   Jacobi: with the inputs of step 2. Gauss-Seidel: each block gathers its
-   inputs again first, so it sees the new outputs of the blocks updated before
-   it, and a block stepping at the base rate publishes its new outputs at once;
+   Jacobi: with the inputs of step 2. Gauss-Seidel: each continuous-time block
+   gathers its inputs again first, so it sees the new outputs of the blocks
+   updated before it (a discrete-time block keeps its samples of t_n), and a
+   block stepping at the base rate publishes its new outputs at once;
 5. observers take the inputs the blocks applied over the step.
 
 After the last update, steps 1-3 and 5 run once more at the stop time. The loop
@@ -74,8 +75,8 @@ def run_plan(plan: Plan) -> Result:
     first_pass = [(sl, sl.ratio, sl.src.size > 0,
                    jacobi or sl.ratio > 1 or sl.feedthrough) for sl in output_order]
     output_pass = [e for e in first_pass if e[2] or e[3]]
-    update_pass = [(sl, sl.ratio, not jacobi and sl.src.size > 0, not jacobi and sl.ratio == 1)
-                   for sl in order]
+    update_pass = [(sl, sl.ratio, not jacobi and sl.src.size > 0 and not sl.block.discrete_time,
+                    not jacobi and sl.ratio == 1) for sl in order]
     events = list(plan.events)
     next_event = events[0].step if events else -1
     status, error = "ok", None

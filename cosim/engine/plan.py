@@ -217,10 +217,11 @@ class Plan:
                     problems.add(f"event names unknown block '{spec.block}'", where,
                                  spec.path + ("block",), did_you_mean(spec.block, index))
                 continue
-            if not self.start <= spec.at <= self.stop:
-                problems.add(f"event time {spec.at} s is outside the run "
-                             f"[{self.start}, {self.stop}] s", where, spec.path + ("at",))
+            if spec.at < self.start:
+                problems.add(f"event time {spec.at} s is before the start, {self.start} s",
+                             where, spec.path + ("at",))
                 continue
+            late = spec.at > self.stop + 1e-9 * self.base_step  # a shortened run never gets there
             b = index[spec.block]
             block = self.blocks[b]
             step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
@@ -237,8 +238,9 @@ class Plan:
                     problems.add(f"parameter '{spec.parameter}' of '{spec.block}' cannot "
                                  "change during a run", where, spec.path + ("parameter",))
                     continue
-                self.events.append(Event(step, spec.at, b, spec.parameter, None, spec.value,
-                                         f"{spec.block}.{spec.parameter}"))
+                if not late:
+                    self.events.append(Event(step, spec.at, b, spec.parameter, None,
+                                             spec.value, f"{spec.block}.{spec.parameter}"))
                 continue
             ref = parse_ref(f"{spec.block}.{spec.input}", layout.signals[b])
             slot = layout.signals[b].get(ref.port)
@@ -264,8 +266,9 @@ class Plan:
                 problems.add(f"event value has {value.size} elements, the input "
                              f"{idx.size}", where, spec.path + ("value",))
                 continue
-            self.events.append(Event(step, spec.at, b, None, idx, value,
-                                     f"{spec.block}.{spec.input}"))
+            if not late:
+                self.events.append(Event(step, spec.at, b, None, idx, value,
+                                         f"{spec.block}.{spec.input}"))
         self.events.sort(key=lambda e: (e.step, e.time))
 
     # ----------------------------------------------------------------- recording

@@ -40,6 +40,13 @@ class _Channel:
     ptr: object = None
 
 
+def _describe(variables) -> str:
+    """Description of a signal made of FMU variables."""
+    if len(variables) == 1:
+        return variables[0].description
+    return ", ".join(v.name for v in variables)
+
+
 class FmuBlock(Block):
     """A block whose behaviour is an FMU.
 
@@ -86,13 +93,11 @@ class FmuBlock(Block):
         self._out_vars = [v for _, vs in groups_out for v in vs]
         self.inputs = tuple(
             Signal(name, len(vs), vs[0].unit,
-                   [v.start if v.start is not None else 0.0 for v in vs], False,
-                   vs[0].description if len(vs) == 1 else f"{', '.join(v.name for v in vs)}",
-                   vs[0].kind) for name, vs in groups_in)
+                   default=[v.start if v.start is not None else 0.0 for v in vs],
+                   description=_describe(vs), kind=vs[0].kind) for name, vs in groups_in)
         self.outputs = tuple(
-            Signal(name, len(vs), vs[0].unit, None, self._feedthrough(vs),
-                   vs[0].description if len(vs) == 1 else f"{', '.join(v.name for v in vs)}",
-                   vs[0].kind) for name, vs in groups_out)
+            Signal(name, len(vs), vs[0].unit, default=None, feedthrough=self._feedthrough(vs),
+                   description=_describe(vs), kind=vs[0].kind) for name, vs in groups_out)
         kinds = {"Real": "float", "Integer": "int", "Boolean": "bool"}
         self.parameters = tuple(
             Parameter(v.name, v.start if v.start is not None else 0.0, v.unit, v.description,

@@ -1,0 +1,2 @@
+# No environment: the slave moves freely (its tip port is still metered).
+type: FreeSpace
