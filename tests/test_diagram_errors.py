@@ -854,7 +854,6 @@ def test_validate_reports_every_problem_at_once(tmp_path):
 ], ids=["native-wiring", "fmu-wiring", "schema"])
 def test_errors_are_raised_before_anything_runs(tmp_path, monkeypatch, text):
     import cosim.engine.loop
-    import cosim.engine.plan
     from cosim.fmu.block import FmuBlock
 
     def must_not_run(*args, **kwargs):
@@ -862,7 +861,7 @@ def test_errors_are_raised_before_anything_runs(tmp_path, monkeypatch, text):
 
     monkeypatch.setattr(cosim.engine.loop, "run_plan", must_not_run)
     monkeypatch.setattr(FmuBlock, "bind", must_not_run)
-    monkeypatch.setattr(cosim.engine.plan.Plan, "initialize", must_not_run)
+    monkeypatch.setattr(FmuBlock, "initialize", must_not_run)
     path = write(tmp_path, text)
     with pytest.raises(DiagramError):
         cosim.load(path).run()

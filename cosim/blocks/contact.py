@@ -5,8 +5,8 @@ The wall is the half-plane behind a line through ``point`` with unit
 penetration is delta = -(p - point) . n and its rate delta_dot = -v . n. The
 contact force on the robot is f n with
 
-* Kelvin-Voigt:   f = k delta + c delta_dot
-* Hunt-Crossley:  f = k delta^e + lambda delta^e delta_dot
+* Kelvin-Voigt:   f = k delta + c delta_dot               (c in N s/m)
+* Hunt-Crossley:  f = k delta^e (1 + lambda delta_dot)    (lambda in s/m)
 
 clipped at zero: the wall pushes, it never pulls. Stored energy
 k delta^(e+1) / (e+1) (e = 1 for Kelvin-Voigt); the dissipated energy
@@ -34,7 +34,8 @@ class Wall(Block):
         Parameter("point", (0.0, 0.0), "m", "a point on the wall surface"),
         Parameter("normal", (0.0, 1.0), "", "direction from the wall into free space"),
         Parameter("stiffness", 3.3e4, "N/m", "k (Hunt-Crossley: N/m^exponent)"),
-        Parameter("damping", 0.0, "N.s/m", "c (Kelvin-Voigt) or lambda [s/m] (Hunt-Crossley)"),
+        Parameter("damping", 0.0, "N.s/m", "c [N s/m] (Kelvin-Voigt) or lambda [s/m] "
+                  "(Hunt-Crossley)"),
         Parameter("exponent", 1.5, "", "e of Hunt-Crossley"),
         Parameter("law", "kelvin_voigt", kind="any", tunable=False,
                   description="kelvin_voigt or hunt_crossley"),
@@ -75,6 +76,15 @@ class Wall(Block):
     def num_states(self) -> int:
         return 1  # dissipated energy [J]
 
+    def set_parameter(self, name, value, p) -> None:
+        if name == "normal":  # an event may tilt the wall: keep the normal a unit vector
+            normal = np.asarray(value, dtype=float)
+            norm = float(np.linalg.norm(normal)) if normal.size == 2 else 0.0
+            if norm == 0.0:
+                raise BlockConfigError("normal must have 2 elements, not both zero", name)
+            value = normal / norm
+        super().set_parameter(name, value, p)
+
     def parameter_vector(self) -> np.ndarray:
         p = self.params
         return np.concatenate([np.asarray(p["point"], float), p["normal"],
@@ -98,7 +108,7 @@ class Wall(Block):
             force = elastic + c * rate
         else:            # Hunt-Crossley
             elastic = k * delta ** e
-            force = elastic + c * delta ** e * rate
+            force = elastic * (1.0 + c * rate)
         return delta, rate, max(force, 0.0), elastic
 
     @staticmethod

@@ -156,6 +156,9 @@ class LtiImpedance(LTI):
 
     input_unit = "m/s"
     output_unit = "N"
+    # A physical impedance in continuous time: under Gauss-Seidel it takes the newest
+    # velocity, as a spring-damper block does (a sampled one creates energy).
+    discrete_time = False
     power_ports = (PowerPortDecl("hand", "LinearMechanicalPort", effort="F", flow="v"),)
     parameters = (
         Parameter("system", None, kind="any", tunable=False,

@@ -47,7 +47,7 @@ class Measurement(Block):
                   size="any"),
         Parameter("noise_std", 0.0, description="standard deviation of Gaussian noise"),
         Parameter("seed", 0, kind="int", tunable=False, description="noise seed"),
-        Parameter("limit", math.inf, description="saturation: |y| <= limit"),
+        Parameter("limit", 0.0, description="saturation: |y| <= limit (0: none)"),
         Parameter("quantum", 0.0, description="quantization step (0: none)"),
     )
     inputs = (Signal("u", size="channels", default=None),)
@@ -64,8 +64,8 @@ class Measurement(Block):
         for name in ("noise_std", "quantum"):
             if p[name] < 0:
                 raise BlockConfigError(f"{name} must be >= 0", name)
-        if p["limit"] <= 0:
-            raise BlockConfigError("limit must be > 0", "limit")
+        if p["limit"] < 0:
+            raise BlockConfigError("limit must be >= 0 (0: no saturation)", "limit")
         self.bias = np.broadcast_to(bias, (n,)).copy()
 
     def num_states(self) -> int:
@@ -73,8 +73,7 @@ class Measurement(Block):
 
     def parameter_vector(self) -> np.ndarray:
         p = self.params
-        limit = p["limit"] if math.isfinite(p["limit"]) else 1e308
-        return np.concatenate([self.bias, [p["noise_std"], float(p["seed"]), limit,
+        return np.concatenate([self.bias, [p["noise_std"], float(p["seed"]), p["limit"],
                                            p["quantum"]]])
 
     def parameter_slice(self, name: str) -> slice:
@@ -102,7 +101,8 @@ class Measurement(Block):
             v = u[c] + p[c]
             if std > 0.0:
                 v += std * gaussian(seed, k, c)
-            v = min(max(v, -limit), limit)
+            if limit > 0.0:
+                v = min(max(v, -limit), limit)
             if quantum > 0.0:
                 v = quantum * math.floor(v / quantum + 0.5)
             y[c] = v

@@ -3,9 +3,11 @@
 Per base step n, at time t_n:
 
 1. timed events due at n are applied;
-2. output pass, in evaluation order: every block due at n gathers its inputs
-   and computes its outputs at t_n (a block due every k steps holds its
-   outputs in between: zero-order hold);
+2. output pass, in evaluation order: every block due at n computes its
+   outputs at t_n, gathering first the inputs they depend on directly (a block
+   due every k steps holds its outputs in between: zero-order hold); then every
+   block that will not gather again before its update samples its inputs, now
+   that all outputs of t_n are known;
 3. observers take the outputs at t_n (recording, power metering);
 4. update pass: every due block advances its state from t_n to t_{n+k}.
    Jacobi: with the inputs of step 2. Gauss-Seidel: each continuous-time block
@@ -72,11 +74,17 @@ def run_plan(plan: Plan) -> Result:
     output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
     # Under Gauss-Seidel a base-rate block publishes outputs right after its update;
     # if none of them depends on the inputs, the output pass need not recompute them.
-    first_pass = [(sl, sl.ratio, sl.src.size > 0,
+    # Output pass: a block gathers its inputs there only if an output needs them now.
+    first_pass = [(sl, sl.ratio, sl.src.size > 0 and sl.feedthrough,
                    jacobi or sl.ratio > 1 or sl.feedthrough) for sl in output_order]
     output_pass = [e for e in first_pass if e[2] or e[3]]
-    update_pass = [(sl, sl.ratio, not jacobi and sl.src.size > 0 and not sl.block.discrete_time,
-                    not jacobi and sl.ratio == 1) for sl in order]
+    # Gauss-Seidel: a continuous-time block re-gathers just before its update.
+    regathers = [not jacobi and not sl.block.discrete_time for sl in order]
+    # Every other block samples its inputs once all outputs of t_n are known.
+    sampling_pass = [(sl, sl.ratio) for sl, again in zip(order, regathers)
+                     if sl.src.size and not again]
+    update_pass = [(sl, sl.ratio, again and sl.src.size > 0, not jacobi and sl.ratio == 1)
+                   for sl, again in zip(order, regathers)]
     events = list(plan.events)
     next_event = events[0].step if events else -1
     status, error = "ok", None
@@ -85,7 +93,8 @@ def run_plan(plan: Plan) -> Result:
     checked = 0
     wall0 = _time.perf_counter()
     try:
-        plan.initialize()
+        for current in plan.slots:  # FMUs leave initialization mode here
+            current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
         entries = first_pass
         while True:
             t = times[n]
@@ -106,6 +115,9 @@ def run_plan(plan: Plan) -> Result:
                 if computes or n == 0:
                     sl.output(t, sl.u, sl.x, sl.p, sl.y)
             entries = output_pass
+            for sl, ratio in sampling_pass:
+                if ratio == 1 or n % ratio == 0:
+                    sl.gather(s)
             current = None
             for observe in see_outputs:
                 observe(n, s)

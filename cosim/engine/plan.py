@@ -382,11 +382,6 @@ class Plan:
                 read.add(port.exact_energy)
         return _signals_touching(layout, read, "out")
 
-    def initialize(self) -> None:
-        """Initialise every block at the start time (FMUs leave initialization mode)."""
-        for slot in self.slots:
-            slot.block.initialize(self.start, self.stop, slot.u, slot.x, slot.p)
-
     def close(self) -> None:
         """Free every block's resources; safe to call twice."""
         for block in self.blocks:
