@@ -27,7 +27,6 @@ import numpy as np
 from cosim.errors import choices, did_you_mean
 from cosim.ports import Parameter, PowerPort, Signal, power_port
 
-
 #: The largest integer parameter accepted (sizes, counts, seeds).
 MAX_INT = 2 ** 53
 

@@ -9,56 +9,13 @@ the static equilibrium in closed form.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 import cosim
-from cosim import Block, Parameter, PowerPortDecl, Signal
 
-
-class Mass2D(Block):
-    """m dv/dt = F + F_ext - b v in the plane, exact for forces held over the step."""
-
-    type_name = "test.contact.Mass2D"
-    parameters = (Parameter("m", 1.0, "kg"), Parameter("b", 0.0, "N.s/m"),
-                  Parameter("p0", (0.0, 0.0), "m"), Parameter("v0", (0.0, 0.0), "m/s"))
-    inputs = (Signal("F", 2, "N", default=0.0), Signal("F_ext", 2, "N", default=0.0))
-    outputs = (Signal("v", 2, "m/s"), Signal("p", 2, "m"), Signal("E_kinetic", 1, "J"))
-    power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
-    stored_energy = "E_kinetic"
-
-    def num_states(self):
-        return 4
-
-    def initial_state(self):
-        return np.concatenate([self.params["p0"], self.params["v0"]]).astype(float)
-
-    @staticmethod
-    def output(t, u, x, p, y):
-        y[0], y[1] = x[2], x[3]
-        y[2], y[3] = x[0], x[1]
-        y[4] = 0.5 * p[0] * (x[2] * x[2] + x[3] * x[3])
-
-    @staticmethod
-    def update(t, h, u, x, p):
-        m, b = p[0], p[1]
-        for i in range(2):
-            force = u[i] + u[2 + i]
-            if b == 0.0:
-                a = force / m
-                x[i] += x[2 + i] * h + 0.5 * a * h * h
-                x[2 + i] += a * h
-            else:  # v -> v_inf exponentially with time constant m / b
-                v_inf = force / b
-                decay = math.exp(-b * h / m)
-                x[i] += v_inf * h + (x[2 + i] - v_inf) * (1.0 - decay) * m / b
-                x[2 + i] = v_inf + (x[2 + i] - v_inf) * decay
-
-
-cosim.register_block(Mass2D)
+from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 KV = {"law": "kelvin_voigt", "stiffness": 3.3e4, "damping": 20.0}
 # Hunt-Crossley: the Wall documents lambda in s/m, i.e. f = k delta^e (1 + lambda rate).
@@ -79,7 +36,7 @@ def throw(wall: dict, h: float = 1e-4, stop: float = 0.03, p0=(0.0, 0.0005),
     r = cosim.loads(f"""
 time: {{start: 0, stop: {stop}, step: {h}}}
 blocks:
-  mass: {{type: test.contact.Mass2D, parameters: {{m: {m}, b: {b}, p0: {list(p0)},
+  mass: {{type: test.Mass2D, parameters: {{m: {m}, b: {b}, p0: {list(p0)},
           v0: {list(v0)}}}}}
   push: {{type: Constant, parameters: {{value: {list(push)}}}}}
   wall: {wall_yaml(wall)}
@@ -239,7 +196,7 @@ def test_free_space_gives_no_force():
     r = cosim.loads("""
 time: {start: 0, stop: 0.1, step: 0.001}
 blocks:
-  mass: {type: test.contact.Mass2D, parameters: {p0: [0.0, 0.0], v0: [0.3, -0.4]}}
+  mass: {type: test.Mass2D, parameters: {p0: [0.0, 0.0], v0: [0.3, -0.4]}}
   env: {type: FreeSpace}
 bonds:
   - {between: [mass.flange, env.contact]}

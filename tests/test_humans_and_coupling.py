@@ -8,43 +8,13 @@ numpy from the recorded signals.
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 import cosim
 from cosim import Block, Parameter, PowerPortDecl, Signal
 
-
-class Mass2D(Block):
-    """m dv/dt = F in the plane, exact for a force held over the step."""
-
-    type_name = "test.humans.Mass2D"
-    parameters = (Parameter("m", 1.0, "kg"), Parameter("p0", (0.0, 0.0), "m"),
-                  Parameter("v0", (0.0, 0.0), "m/s"))
-    inputs = (Signal("F", 2, "N", default=0.0),)
-    outputs = (Signal("v", 2, "m/s"), Signal("p", 2, "m"), Signal("E_kinetic", 1, "J"))
-    power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
-    stored_energy = "E_kinetic"
-
-    def num_states(self):
-        return 4
-
-    def initial_state(self):
-        return np.concatenate([self.params["p0"], self.params["v0"]]).astype(float)
-
-    @staticmethod
-    def output(t, u, x, p, y):
-        y[0], y[1] = x[2], x[3]
-        y[2], y[3] = x[0], x[1]
-        y[4] = 0.5 * p[0] * (x[2] * x[2] + x[3] * x[3])
-
-    @staticmethod
-    def update(t, h, u, x, p):
-        for i in range(2):
-            a = u[i] / p[0]
-            x[i] += x[2 + i] * h + 0.5 * a * h * h
-            x[2 + i] += a * h
+from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 
 class Inertia2(Block):
@@ -78,7 +48,6 @@ class Inertia2(Block):
             x[2 + i] += a * h
 
 
-cosim.register_block(Mass2D)
 cosim.register_block(Inertia2)
 
 
@@ -124,7 +93,7 @@ def intent_run():
     return cosim.loads(f"""
 time: {{start: 0, stop: 2.0, step: 0.001}}
 blocks:
-  tip: {{type: test.humans.Mass2D, parameters: {{m: 0.8, p0: [0.02, 0.19]}}}}
+  tip: {{type: test.Mass2D, parameters: {{m: 0.8, p0: [0.02, 0.19]}}}}
   human:
     type: IntentHuman
     parameters:
@@ -168,7 +137,6 @@ def test_hand_force_is_the_arm_spring_damper_toward_the_intent(intent_run):
 def test_intent_velocity_is_zero_at_the_waypoints(intent_run):
     """v_d recovered from the recorded force alone: v_d = v + (F - K (x_d - p)) / B."""
     r = intent_run
-    t = r.times
     p, v, F = vec(r, "tip.p"), vec(r, "tip.v"), vec(r, "human.F")
     v_d = v + (F - K * (vec(r, "human.p_intent") - p)) / B
     for t_w, _ in WAYPOINTS:
@@ -212,7 +180,7 @@ def passive_run(h):
     return cosim.loads(f"""
 time: {{start: 0, stop: 1.0, step: {h}}}
 blocks:
-  tip: {{type: test.humans.Mass2D, parameters: {{m: 1.0, p0: {list(HAND_START)},
+  tip: {{type: test.Mass2D, parameters: {{m: 1.0, p0: {list(HAND_START)},
          v0: [0.2, -0.1]}}}}
   hand: {{type: PassiveHand, parameters: {{start: {list(HAND_START)},
           rest: {list(HAND_REST)}}}}}

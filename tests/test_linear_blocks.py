@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import Block, Parameter, PowerPortDecl, Signal
+
+from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 
 def lowpass_step(cutoff: float, h: float = 1e-3, stop: float = 0.05, method: str = "zoh"):
@@ -219,46 +220,13 @@ blocks:
 # ----------------------------------------------------------------- LtiImpedance
 
 
-class Mass2D(Block):
-    """A 2-D point mass: m dv/dt = F, exact update for F held over the step."""
-
-    type_name = "test.linear.Mass2D"
-    parameters = (Parameter("m", 1.0, "kg"), Parameter("p0", (0.0, 0.0), "m"),
-                  Parameter("v0", (0.0, 0.0), "m/s"))
-    inputs = (Signal("F", 2, "N", default=0.0),)
-    outputs = (Signal("v", 2, "m/s"), Signal("p", 2, "m"), Signal("E_kinetic", 1, "J"))
-    power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
-    stored_energy = "E_kinetic"
-
-    def num_states(self):
-        return 4
-
-    def initial_state(self):
-        return np.concatenate([self.params["p0"], self.params["v0"]]).astype(float)
-
-    @staticmethod
-    def output(t, u, x, p, y):
-        y[0], y[1] = x[2], x[3]
-        y[2], y[3] = x[0], x[1]
-        y[4] = 0.5 * p[0] * (x[2] * x[2] + x[3] * x[3])
-
-    @staticmethod
-    def update(t, h, u, x, p):
-        m = p[0]
-        for i in range(2):
-            a = u[i] / m
-            x[i] += x[2 + i] * h + 0.5 * a * h * h
-            x[2 + i] += a * h
-
-
-cosim.register_block(Mass2D)
 
 
 def impedance_run(h: float, m=0.5, k=200.0, b=2.0, v0=(0.3, -0.2), stop=1.0):
     return cosim.loads(f"""
 time: {{start: 0, stop: {stop}, step: {h}}}
 blocks:
-  mass: {{type: test.linear.Mass2D, parameters: {{m: {m}, v0: {list(v0)}}}}}
+  mass: {{type: test.Mass2D, parameters: {{m: {m}, v0: {list(v0)}}}}}
   hand: {{type: LtiImpedance, parameters: {{system: {{num: [{b}, {k}], den: [1.0, 0.0]}}}}}}
 bonds:
   - {{between: [mass.flange, hand.hand]}}

@@ -20,12 +20,12 @@ from fmpy.validation import validate_fmu
 from ruamel.yaml import YAML
 
 import cosim
-from cosim import Block, Parameter, PowerPortDecl, Signal
 from cosim.blocks.contact import LAWS, Wall
 from cosim.fmu.block import FmuBlock
 from cosim.fmu.build import resolve_fmu
 
 from .conftest import ROOT
+from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 ENV = ROOT / "diagrams" / "environments"
 KV_PART, HC_PART, FMU_PART = (ENV / f"wall_{n}.yaml" for n in
@@ -33,37 +33,6 @@ KV_PART, HC_PART, FMU_PART = (ENV / f"wall_{n}.yaml" for n in
 SIGNALS = ["p", "v", "F", "E_stored", "E_dissipated", "penetration"]
 
 
-class PointMass(Block):
-    """m dv/dt = F in the plane: exact for a force held over the step."""
-
-    type_name = "test.wall_fmu.PointMass"
-    parameters = (Parameter("m", 1.0, "kg"), Parameter("p0", (0.0, 0.0), "m"),
-                  Parameter("v0", (0.0, 0.0), "m/s"))
-    inputs = (Signal("F", 2, "N", default=0.0),)
-    outputs = (Signal("p", 2, "m"), Signal("v", 2, "m/s"), Signal("E_kinetic", 1, "J"))
-    power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
-    stored_energy = "E_kinetic"
-
-    def num_states(self):
-        return 4
-
-    def initial_state(self):
-        return np.concatenate([self.params["p0"], self.params["v0"]]).astype(float)
-
-    @staticmethod
-    def output(t, u, x, p, y):
-        y[0:4] = x
-        y[4] = 0.5 * p[0] * (x[2] * x[2] + x[3] * x[3])
-
-    @staticmethod
-    def update(t, h, u, x, p):
-        for i in range(2):
-            a = u[i] / p[0]
-            x[i] += x[2 + i] * h + 0.5 * a * h * h
-            x[2 + i] += a * h
-
-
-cosim.register_block(PointMass)
 
 
 def read_part(path):
@@ -92,7 +61,7 @@ def throw(part, overrides=None, fmi_type=None, stop=0.04, h=1e-4, extra=""):
     return cosim.loads(f"""
 time: {{start: 0, stop: {stop}, step: {h}}}
 blocks:
-  mass: {{type: test.wall_fmu.PointMass, parameters: {{m: 1.0, p0: [0.0, 0.48],
+  mass: {{type: test.Mass2D, parameters: {{m: 1.0, p0: [0.0, 0.48],
           v0: [0.3, 1.0]}}}}
   wall: {wall}
 connections:

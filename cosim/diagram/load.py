@@ -13,13 +13,19 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from cosim.diagram.located import (LocatedDoc, merge, parse_yaml, read_yaml,
-                                   relative_to_source, splice, subdoc)
+from cosim.diagram.located import (
+    LocatedDoc,
+    merge,
+    parse_yaml,
+    read_yaml,
+    relative_to_source,
+    splice,
+    subdoc,
+)
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
 from cosim.diagram.schema import block_source_problems, check_schema
 from cosim.errors import DiagramError, Location, Problem, ProblemCollector
-
 
 #: The longest run, in base steps, that a diagram may ask for.
 MAX_STEPS = 1e9

@@ -27,8 +27,7 @@ from cosim.diagram.model import Diagram
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
-from cosim.errors import (CosimError, DiagramError, Problem, ProblemCollector, choices,
-                          did_you_mean)
+from cosim.errors import CosimError, DiagramError, Problem, ProblemCollector, choices, did_you_mean
 
 
 @dataclass

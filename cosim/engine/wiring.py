@@ -195,7 +195,7 @@ class Wiring:
                               f"{slot.name} is {'an input' if want == 'out' else 'an output'}",
                               spec.path + (key,), "swap 'from' and 'to'?")
                 return
-        (sb, sslot, sidx), (db, dslot, didx) = src, dst
+        (_, sslot, sidx), (_, dslot, didx) = src, dst
         if len(sidx) != len(didx):
             self._problem(f"size mismatch: {spec.source} has {len(sidx)} element(s), "
                           f"{spec.target} has {len(didx)}", spec.path,

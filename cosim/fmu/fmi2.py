@@ -14,9 +14,17 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import calloc, free
-from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2EventInfo, fmi2True, fmi2False)
+from fmpy.fmi2 import (
+    FMU2Model,
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2EventInfo,
+    fmi2False,
+    fmi2True,
+)
 
 from cosim.fmu.log import FmiCallError, FmuLog
 

@@ -7,8 +7,14 @@ import os
 from ctypes import byref
 
 import numpy as np
-from fmpy.fmi3 import (FMU3Slave, fmi3Boolean, fmi3Float64, fmi3InstanceEnvironment,
-                       fmi3IntermediateUpdateCallback, fmi3LogMessageCallback)
+from fmpy.fmi3 import (
+    FMU3Slave,
+    fmi3Boolean,
+    fmi3Float64,
+    fmi3InstanceEnvironment,
+    fmi3IntermediateUpdateCallback,
+    fmi3LogMessageCallback,
+)
 
 from cosim.fmu.log import FmiCallError, FmuLog
 
