@@ -12,5 +12,6 @@ from cosim.blocks import (  # noqa: F401
                           sources,
 )
 from cosim.blocks.registry import BLOCK_TYPES, block_type, register_block
+from cosim.teleop import controller  # noqa: F401,E402  (registers LeeLiController)
 
 __all__ = ["BLOCK_TYPES", "block_type", "register_block"]

@@ -1,0 +1,1 @@
+"""The Lee & Li passive bilateral controller: decomposition, PVFC, potentials, flywheels."""

@@ -1,0 +1,347 @@
+"""The Lee & Li passive bilateral controller as one sampled block (Sections II-V).
+
+Ports: ``master`` and ``slave`` are AngularMechanicalPorts (torque out, joint
+velocity in). The block also reads both joint configurations and the measured
+Cartesian forces on the two tips (filtered, delayed, biased as the sensors
+make them), mapped to joint space through its own kinematic model.
+
+Per sample (the block's step, 500 Hz by default) it computes, from its own
+model of M1, M2 (model error is a parameter):
+
+* the passive decomposition (13)-(25) and the decoupling terms of (28);
+* coordination (29)/(39): D-action -Kv qE_dot, P-action -Kp qE, and the
+  feedforward cancellation of the estimated F_E and of T_PE;
+* potential fields (36)-(38) on master and slave configuration spaces;
+* guidance by PVFC (41)-(47), switchable by a timed event (``pvfc_on``);
+* inertia scaling (49) with eta;
+* the passive implementation (56)-(69) with region C (76) and, on request,
+  flywheel initialisation by (75) and (78), as exact per-sample ledgers
+  (:mod:`cosim.teleop.flywheel`); ``flywheel: euler`` is the literal explicit
+  Euler update, for comparison only.
+
+Each part switches off with one parameter, so ablations are one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim import kinematics
+from cosim.block import Block, BlockConfigError, PowerPortDecl
+from cosim.blocks.registry import register_block
+from cosim.ports import Parameter, Signal
+from cosim.teleop import flywheel
+from cosim.teleop.decomposition import decompose
+from cosim.teleop.potential import joint_potential
+from cosim.teleop.pvfc import pvfc_torque
+
+#: Where each scalar sits in the packed parameter vector (see LeeLiController.parameters).
+NAMES = ("rho", "eta", "Kp_1", "Kp_2", "Kv_1", "Kv_2",
+         "m_a", "m_b", "m_d", "m_l1", "m_l2", "s_a", "s_b", "s_d", "s_l1", "s_l2",
+         "pvfc_on", "sigma", "E_V", "field_rate", "field_q2", "field_gain", "field_blend",
+         "pot_on", "m_cx", "m_cy", "m_ra", "m_rb", "m_k", "s_cx", "s_cy", "s_ra", "s_rb", "s_k",
+         "ff_on", "scaling_on", "passive_on", "euler", "M_fL", "M_fE", "f_o",
+         "D_max", "gamma", "delta_v", "epsilon", "alpha_1", "alpha_2", "alpha_o1", "alpha_o2",
+         "init_theorem2", "E_L_bound", "period")
+P = {name: i for i, name in enumerate(NAMES)}
+
+#: State layout: committed ledger, then the values the current sample leads to.
+#: E_L, E_E, E_P [J]; x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
+#: started (0 until the first sample has set E_P = kappa_c,1(0) and, if asked, the
+#: flywheel energies of Theorem 2 from the measured initial state).
+N_TANK = 6
+L_EL, L_EE, L_EP, L_XL, L_XE, L_STARTED = range(N_TANK)
+
+OUTPUTS = ("tau_master", "tau_slave", "E_locked", "E_shape", "E_coordination", "kappa_c",
+           "kappa_c1", "s_c", "p", "xg_locked", "xg_shape", "c_coordination", "qE", "v_L")
+
+
+def _pair(value, name: str) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
+    if np.any(arr <= 0):
+        raise BlockConfigError(f"{name} must be > 0", name)
+    return arr
+
+
+def _model(p, prefix: str):
+    """(a, b, d, l1, l2) of the controller's model of one robot."""
+    return tuple(p[P[f"{prefix}_{k}"]] for k in ("a", "b", "d", "l1", "l2"))
+
+
+def control_law(u: np.ndarray, tanks: np.ndarray, p: np.ndarray, T: float,
+                y: np.ndarray, new_tanks: np.ndarray) -> None:
+    """One sample of the controller: torques into ``y``, the tanks it leads to into
+    ``new_tanks``.
+
+    u = (q1, qd1, q2, qd2, f1, f2) [rad, rad/s, rad, rad/s, N, N]; ``tanks`` as
+    committed after the previous sample; T the sample period [s].
+    """
+    q1, qd1, q2, qd2, f1, f2 = (u[2 * i:2 * i + 2] for i in range(6))
+    rho, eta = p[P["rho"]], p[P["eta"]]
+    Kp = np.diag(p[P["Kp_1"]:P["Kp_2"] + 1])
+    Kv = np.diag(p[P["Kv_1"]:P["Kv_2"] + 1])
+    ma, mb, md, ml1, ml2 = _model(p, "m")
+    sa, sb, sd, sl1, sl2 = _model(p, "s")
+    # Kinematic scaling: the slave in coordinates q2a = A q2 + o (A diagonal).
+    A = p[P["alpha_1"]:P["alpha_2"] + 1]
+    offset = p[P["alpha_o1"]:P["alpha_o2"] + 1]
+    q2a, qd2a = A * q2 + offset, A * qd2
+    # Forces in joint space through the controller's own kinematics (J^T f).
+    F1 = kinematics.jacobian(q1, ml1, ml2).T @ f1
+    F2 = (kinematics.jacobian(q2, sl1, sl2).T @ f2) / A
+    M1 = kinematics.inertia(q1, ma, mb, md)
+    M2 = kinematics.inertia(q2, sa, sb, sd) / np.outer(A, A)
+    C1 = kinematics.coriolis(q1, qd1, mb)
+    C2 = kinematics.coriolis(q2, qd2, sb) / np.outer(A, A)
+    d = decompose(rho, M1, M2, C1, C2, qd1, qd2a)
+    vL, qEd = d.v_L, d.qE_dot
+    qE = q1 - q2a
+    # Potential fields (38): T_P* = S^-T (-rho dphi1; -dphi2).
+    phi1, dphi1 = joint_potential(q1, (ml1, ml2), p[P["m_cx"]:P["m_cy"] + 1],
+                                  p[P["m_ra"]:P["m_rb"] + 1],
+                                  p[P["m_k"]] * p[P["pot_on"]])
+    phi2, dphi2 = joint_potential(q2, (sl1, sl2), p[P["s_cx"]:P["s_cy"] + 1],
+                                  p[P["s_ra"]:P["s_rb"] + 1],
+                                  p[P["s_k"]] * p[P["pot_on"]])
+    dphi2 = dphi2 / A
+    T_PL = -rho * dphi1 - dphi2
+    T_PE = d.phi.T @ (-rho * dphi1) + (d.phi.T - np.eye(2)) @ (-dphi2)
+    # Intrinsically passive: decoupling (28) and PVFC (44), zero supply (skew).
+    T_L = d.C_LE @ qEd
+    T_E = d.C_EL @ vL
+    if p[P["pvfc_on"]] != 0.0:
+        def locked_inertia(a, b):
+            return rho * kinematics.inertia(a, ma, mb, md) + \
+                kinematics.inertia((b - offset) / A, sa, sb, sd) / np.outer(A, A)
+        T_L = T_L + pvfc_torque(q1, q2a, qd1, qd2a, vL, d.M_L, d.C_L, p[P["field_blend"]],
+                                locked_inertia, p[P["field_rate"]], p[P["field_q2"]],
+                                p[P["field_gain"]], p[P["E_V"]], p[P["sigma"]])
+    # D-action, always on: dissipates (what the shape flywheel does not recapture).
+    T_E = T_E - Kv @ qEd
+    # The funded actions and the energy each would supply over this sample [J].
+    T_coord_L, T_coord_E = T_PL, -Kp @ qE + T_PE
+    s_P = (T_coord_L @ vL + T_coord_E @ qEd) * T
+    F_L, F_E = d.split_forces(F1, F2)
+    T0_L = (1.0 - eta) / eta * (F_L + T_PL) if p[P["scaling_on"]] != 0.0 else np.zeros(2)
+    T_ff_E = -(F_E + T_PE) if p[P["ff_on"]] != 0.0 else np.zeros(2)
+    s_L = T0_L @ vL * T
+    s_E = T_ff_E @ qEd * T
+    damping = qEd @ Kv @ qEd * T
+    E_L, E_E, E_P, x_L, x_E, started = tanks
+    f_o = p[P["f_o"]]
+    M_fL, M_fE = p[P["M_fL"]], p[P["M_fE"]]
+    # Region C (76) with the Lyapunov function (31).
+    eps = p[P["epsilon"]]
+    V = 0.5 * qEd @ d.M_E @ qEd + 0.5 * qE @ (Kp + eps * Kv) @ qE + eps * qE @ d.M_E @ qEd
+    region = 2.0 * p[P["D_max"]] / (p[P["gamma"]] * p[P["delta_v"]])
+    kappa_c1 = 0.5 * qE @ Kp @ qE + rho * phi1 + phi2
+    if started == 0.0:
+        E_P = kappa_c1  # the coordination storage (52) holds what the initial state holds
+        if p[P["init_theorem2"]] != 0.0:  # (75) and (78), with a 1 % margin
+            E_L = 1.01 * (0.5 * M_fL * f_o * f_o + abs(1.0 - eta) * p[P["E_L_bound"]])
+            E_E = 1.01 * (0.5 * M_fE * f_o * f_o + region * math.sqrt(max(V, 0.0)))
+        x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
+    in_C = E_E - 0.5 * M_fE * f_o * f_o > region * math.sqrt(max(V, 0.0))
+    # Outputs show the storage at this sample, before its action is paid for.
+    y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
+    if p[P["passive_on"]] == 0.0:      # ablation: every action in full, tanks only tallied
+        c_L = c_E = c_P = 1.0
+        xg_L = xg_E = 1.0
+        pt = 1.0
+        E_L, E_E, E_P = E_L - s_L, E_E + damping - s_E, E_P - s_P
+    elif p[P["euler"]] != 0.0:         # the literal explicit-Euler flywheels (not passive)
+        pt = 1.0 if (in_C and x_E != 0.0) else 0.0
+        xg_L, xg_E = flywheel.x_g(x_L, f_o), flywheel.x_g(x_E, f_o)
+        c_L, c_E, c_P = x_L * flywheel.g(x_L, f_o), pt, 1.0
+        # (59)-(60): L_Tf = -Pi_phi^T v_L, E_Tf = -Sigma_E^T qE_dot.
+        Tf_L = -flywheel.g(x_L, f_o) * (T0_L @ vL)
+        Tf_E = flywheel.g(x_E, f_o) * (qEd @ Kv @ qEd) - (pt / x_E if x_E else 0.0) * (T_ff_E @ qEd)
+        x_L = flywheel.euler_speed(x_L, Tf_L, M_fL, T)
+        x_E = flywheel.euler_speed(x_E, Tf_E, M_fE, T)
+        E_L, E_E = 0.5 * M_fL * x_L * x_L, 0.5 * M_fE * x_E * x_E
+        E_P = E_P - s_P
+    else:                              # exact ledgers
+        xg_L = flywheel.x_g(flywheel.speed(E_L, M_fL), f_o)
+        xg_E = flywheel.x_g(flywheel.speed(E_E, M_fE), f_o)
+        pt = 1.0 if in_C else 0.0
+        c_L = flywheel.fund(xg_L, s_L, E_L)
+        recapture = xg_E * damping
+        c_E = flywheel.fund(pt, s_E, E_E + recapture)
+        c_P = flywheel.fund(1.0, s_P, E_P)
+        E_L = E_L - c_L * s_L
+        E_E = E_E + recapture - c_E * s_E
+        E_P = E_P - c_P * s_P
+        x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
+    T_L = T_L + c_P * T_coord_L + c_L * T0_L
+    T_E = T_E + c_P * T_coord_E + c_E * T_ff_E
+    T1, T2a = d.joint_torques(T_L, T_E)
+    T2 = A * T2a
+    new_tanks[:] = (E_L, E_E, E_P, x_L, x_E, 1.0)
+    y[0:2] = T1
+    y[2:4] = T2
+    y[8] = kappa_c1
+    y[9] = rho * T1 @ qd1 + T2 @ qd2
+    y[10], y[11], y[12], y[13] = pt, xg_L, xg_E, c_P
+    y[14:16] = qE
+    y[16:18] = vL
+
+
+@register_block
+class LeeLiController(Block):
+    """The passive bilateral controller of Lee & Li (see the module docstring)."""
+
+    discrete_time = True
+    parameters = (
+        Parameter("rho", 15.0, "", "power scaling rho (1), (3)"),
+        Parameter("eta", 0.6, "", "inertia scaling eta (12), (49)"),
+        Parameter("Kp", (60.0, 30.0), "N.m/rad", "coordination spring Kp (29)"),
+        Parameter("Kv", (6.0, 3.0), "N.m.s/rad", "coordination damper Kv (29)"),
+        Parameter("master_model", (0.0889, 0.0072, 0.0113, 0.14, 0.14), "",
+                  "controller's model of the master: a, b, d [kg m^2], l1, l2 [m]"),
+        Parameter("slave_model", (3.74, 0.2095, 0.286, 0.38, 0.36), "",
+                  "controller's model of the slave: a, b, d [kg m^2], l1, l2 [m]"),
+        Parameter("pvfc_on", 0, kind="int", description="guidance by PVFC (44): 1 on, 0 off"),
+        Parameter("sigma", 0.0, "", "PVFC gain sigma (44)"),
+        Parameter("E_V", 0.5, "J", "energy level of the normalised field (42)"),
+        Parameter("field_rate", 1.0, "rad/s", "field: proximal joint rate"),
+        Parameter("field_q2", -math.pi / 2, "rad", "field: distal joint target"),
+        Parameter("field_gain", 2.0, "1/s", "field: distal joint convergence gain"),
+        Parameter("field_blend", 0.5, "", "q_L = blend q1 + (1 - blend) q2 (lifting)"),
+        Parameter("potential_on", 1, kind="int", description="potential fields (38)"),
+        Parameter("master_region", (0.0, 0.0, 1.0, 1.0), "m",
+                  "master allowed ellipse: centre x, y, radii a, b"),
+        Parameter("master_region_stiffness", 0.0, "N/m", "barrier stiffness (0: off)"),
+        Parameter("slave_region", (0.0, 0.0, 1.0, 1.0), "m",
+                  "slave allowed ellipse: centre x, y, radii a, b"),
+        Parameter("slave_region_stiffness", 0.0, "N/m", "barrier stiffness (0: off)"),
+        Parameter("feedforward_on", 1, kind="int",
+                  description="feedforward cancellation of F_E and T_PE (39)"),
+        Parameter("inertia_scaling_on", 1, kind="int", description="inertia scaling (49)"),
+        Parameter("passive_on", 1, kind="int",
+                  description="passive implementation (58)-(69); 0 removes flywheel limits"),
+        Parameter("flywheel", "ledger", kind="any", tunable=False,
+                  description="ledger (exact, passive) or euler (literal, for comparison)"),
+        Parameter("flywheel_inertia", (1.0, 1.0), "kg.m2", "M_f of locked, shape flywheel"),
+        Parameter("f_o", 0.01, "rad/s", "flywheel speed threshold (68)"),
+        Parameter("D_max", 2.0, "N.m", "bound of |F_E + T_PE| (40), region C (76)"),
+        Parameter("gamma", 2.5, "1/s", "coordination convergence rate (34), region C"),
+        Parameter("delta_v", 0.2, "sqrt(kg).m", "V >= delta_v^2 |qE_dot|^2 (77)"),
+        Parameter("epsilon", 0.1, "1/s", "cross term of the Lyapunov function (31)"),
+        Parameter("E_locked0", 1.0, "J", "initial locked flywheel energy"),
+        Parameter("E_shape0", 1.0, "J", "initial shape flywheel energy"),
+        Parameter("init_theorem2", 0, kind="int",
+                  description="1: initial flywheel energies by (75) and (78) instead"),
+        Parameter("E_L_bound", 0.5, "J", "bound of the locked kinetic energy (74) for (75)"),
+        Parameter("alpha_scale", (1.0, 1.0), "", "kinematic scaling q1 -> A q2 + o: A"),
+        Parameter("alpha_offset", (0.0, 0.0), "rad", "kinematic scaling offset o"),
+    )
+    inputs = (
+        Signal("q_master", 2, "rad", default=None), Signal("qd_master", 2, "rad/s", default=None),
+        Signal("q_slave", 2, "rad", default=None), Signal("qd_slave", 2, "rad/s", default=None),
+        Signal("f_master", 2, "N", description="measured force on the master tip"),
+        Signal("f_slave", 2, "N", description="measured force on the slave tip"),
+    )
+    outputs = (
+        Signal("tau_master", 2, "N.m", feedthrough=True, description="torque on the master"),
+        Signal("tau_slave", 2, "N.m", feedthrough=True, description="torque on the slave"),
+        Signal("E_locked", 1, "J", feedthrough=True, description="locked flywheel energy"),
+        Signal("E_shape", 1, "J", feedthrough=True, description="shape flywheel energy"),
+        Signal("E_coordination", 1, "J", feedthrough=True,
+               description="ledger of the P-action and potential storage"),
+        Signal("kappa_c", 1, "J", feedthrough=True, description="controller storage (63)"),
+        Signal("kappa_c1", 1, "J", feedthrough=True,
+               description="true (52): qE Kp qE / 2 + rho phi1 + phi2"),
+        Signal("s_c", 1, "W", feedthrough=True,
+               description="controller supply rate rho T1.qd1 + T2.qd2 (4)"),
+        Signal("p", 1, "", feedthrough=True, description="switching p(t) (69)"),
+        Signal("xg_locked", 1, "", feedthrough=True, description="x g(x), locked flywheel"),
+        Signal("xg_shape", 1, "", feedthrough=True, description="x g(x), shape flywheel"),
+        Signal("c_coordination", 1, "", feedthrough=True,
+               description="share of the P-action its ledger allowed (1: all)"),
+        Signal("qE", 2, "rad", feedthrough=True, description="coordination error (7)"),
+        Signal("v_L", 2, "rad/s", feedthrough=True, description="locked velocity (15)"),
+    )
+    power_ports = (
+        PowerPortDecl("master", "AngularMechanicalPort", effort="tau_master", flow="qd_master"),
+        PowerPortDecl("slave", "AngularMechanicalPort", effort="tau_slave", flow="qd_slave"),
+    )
+
+    def configure(self) -> None:
+        p = self.params
+        if p["rho"] <= 0 or p["eta"] <= 0:
+            raise BlockConfigError("rho and eta must be > 0", "rho" if p["rho"] <= 0 else "eta")
+        if p["flywheel"] not in ("ledger", "euler"):
+            raise BlockConfigError(f"flywheel must be ledger or euler, got {p['flywheel']!r}",
+                                   "flywheel")
+        for name in ("Kp", "Kv", "flywheel_inertia", "alpha_scale"):
+            _pair(p[name], name)
+        for name in ("master_model", "slave_model"):
+            a, b, d, l1, l2 = p[name]
+            if not (a > 0 and d > 0 and a * d - d * d - b * b > 0 and l1 > 0 and l2 > 0):
+                raise BlockConfigError(f"{name}: need a, d, l1, l2 > 0 and a d - d^2 - b^2 > 0 "
+                                       "(positive definite inertia)", name)
+        for name in ("f_o", "D_max", "gamma", "delta_v", "E_V"):
+            if p[name] <= 0:
+                raise BlockConfigError(f"{name} must be > 0", name)
+
+    def parameter_vector(self) -> np.ndarray:
+        p = self.params
+        vector = np.concatenate([
+            [p["rho"], p["eta"]], _pair(p["Kp"], "Kp"), _pair(p["Kv"], "Kv"),
+            p["master_model"], p["slave_model"],
+            [p["pvfc_on"], p["sigma"], p["E_V"], p["field_rate"], p["field_q2"],
+             p["field_gain"], p["field_blend"], p["potential_on"]],
+            p["master_region"], [p["master_region_stiffness"]],
+            p["slave_region"], [p["slave_region_stiffness"]],
+            [p["feedforward_on"], p["inertia_scaling_on"], p["passive_on"],
+             1.0 if p["flywheel"] == "euler" else 0.0],
+            p["flywheel_inertia"], [p["f_o"], p["D_max"], p["gamma"], p["delta_v"],
+                                    p["epsilon"]],
+            _pair(p["alpha_scale"], "alpha_scale"), p["alpha_offset"],
+            [p["init_theorem2"], p["E_L_bound"], self.step]])
+        assert vector.size == len(NAMES)
+        return vector
+
+    def parameter_slice(self, name: str) -> slice:
+        scalar = {"rho": "rho", "eta": "eta", "pvfc_on": "pvfc_on", "sigma": "sigma",
+                  "E_V": "E_V", "potential_on": "pot_on", "feedforward_on": "ff_on",
+                  "inertia_scaling_on": "scaling_on", "passive_on": "passive_on",
+                  "f_o": "f_o", "master_region_stiffness": "m_k",
+                  "slave_region_stiffness": "s_k", "field_rate": "field_rate"}
+        if name in scalar:
+            i = P[scalar[name]]
+            return slice(i, i + 1)
+        if name in ("Kp", "Kv"):
+            return slice(P[f"{name}_1"], P[f"{name}_2"] + 1)
+        raise BlockConfigError(f"parameter '{name}' of the controller cannot change during a "
+                               "run", name)
+
+    def set_parameter(self, name, value, p) -> None:
+        if name in ("Kp", "Kv"):
+            value = _pair(value, name)
+            self.params[name] = value
+            p[self.parameter_slice(name)] = value
+            return
+        super().set_parameter(name, value, p)
+
+    def num_states(self) -> int:
+        return 2 * N_TANK  # committed tanks, then the tanks the current sample leads to
+
+    def initial_state(self) -> np.ndarray:
+        p = self.params
+        x = np.zeros(2 * N_TANK)
+        x[L_EL], x[L_EE] = p["E_locked0"], p["E_shape0"]
+        M_fL, M_fE = p["flywheel_inertia"]
+        x[L_XL], x[L_XE] = flywheel.speed(x[L_EL], M_fL), flywheel.speed(x[L_EE], M_fE)
+        return x
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        # The law runs once per sample; it leaves the tanks it leads to in x's second half.
+        control_law(u, x[:N_TANK], p, p[P["period"]], y, x[N_TANK:])
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        x[:N_TANK] = x[N_TANK:]

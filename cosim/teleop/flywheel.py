@@ -1,0 +1,63 @@
+"""The passive implementation in sampled data: flywheels as exact energy ledgers.
+
+In continuous time (Lee & Li, Section V, (56)-(69)) the feedforward actions are
+funded by two fictitious flywheels: the locked one pays for the inertia scaling
+T0_L, the shape one for the feedforward cancellation and recaptures damping
+energy. A sampled controller holds its torque over each period T, and a literal
+explicit-Euler update of the flywheel ODEs is *not* passive: each step adds
+energy of order (T Tf)^2 / Mf, large near zero speed where g = sign(x)/f_o
+(PAPER_NOTES item 7). The ledger keeps, per sample, the energy a flywheel gives
+equal to the energy the action it funds takes over that sample, computed with
+the same sampled velocities the action will meet, and scales the action down
+when it would overdraw:
+
+    locked:  c_L = min(x g(x), E_L / s_L)             E_L <- E_L - c_L s_L
+    shape:   c_E = min(p(t), (E_E + r) / s_E)          E_E <- E_E + r - c_E s_E
+    coordination (P-action and potential fields, the storage kappa_c,1 (52)):
+             c_P = min(1, E_P / s_P)                   E_P <- E_P - c_P s_P
+
+with s the energy each action would supply over the sample (positive: out of
+the controller), r = x g(x) qE_dot^T Kv qE_dot T the recaptured damping energy,
+x = sqrt(2 E / Mf) the flywheel speed and x g(x) = min(1, |x| / f_o) (68). The
+controller storage kappa_c = E_L + E_E + E_P then falls by at least the
+controller supply over every sample: sum of supplies <= kappa_c(0) - kappa_c(k),
+exactly (Theorem 1 item 1, in sampled data). E_P starts at kappa_c,1(0) and
+follows the sampled spring; its distance from the true kappa_c,1(q) is the
+sampling residual, reported, not hidden.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def speed(energy: float, inertia: float) -> float:
+    """Flywheel speed |x| [rad/s] holding ``energy`` [J] with ``inertia`` [kg m^2]."""
+    return math.sqrt(2.0 * max(energy, 0.0) / inertia)
+
+
+def x_g(x: float, f_o: float) -> float:
+    """x g(x) = min(1, |x| / f_o): how much of a funded action a flywheel allows (68)."""
+    return min(1.0, abs(x) / f_o)
+
+
+def g(x: float, f_o: float) -> float:
+    """The threshold function g of (68)."""
+    if abs(x) > f_o:
+        return 1.0 / x
+    if x != 0.0:
+        return math.copysign(1.0 / f_o, x)
+    return 1.0 / f_o
+
+
+def fund(wanted: float, supply: float, available: float) -> float:
+    """The share c <= wanted of an action supplying ``supply`` [J] that ``available`` [J]
+    can pay for (an action that returns energy, supply <= 0, is always allowed)."""
+    if supply <= 0.0 or wanted * supply <= available:
+        return wanted
+    return max(available, 0.0) / supply
+
+
+def euler_speed(x: float, torque: float, inertia: float, T: float) -> float:
+    """One explicit-Euler step of Mf xdd = Tf: the literal, non-passive update."""
+    return x + T * torque / inertia
