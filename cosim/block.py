@@ -111,6 +111,8 @@ class Block:
     power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
     stored_energy: ClassVar[str | None] = None
     dissipated_energy: ClassVar[str | None] = None
+    #: The step [s] the block takes when the diagram gives none (None: the base step).
+    default_step: ClassVar[float | None] = None
     #: A discrete-time block (a filter's difference equation, a delay line, a sampled
     #: controller) updates with the inputs sampled at t_n, the ones its outputs saw.
     #: A continuous-time block integrates over [t_n, t_n+1] and, under Gauss-Seidel,

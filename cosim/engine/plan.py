@@ -154,6 +154,8 @@ class Plan:
                                      spec.energy.get("dissipated"), spec.vectors)
                 else:
                     cls = block_type(spec.type)
+                    if spec.step is None and cls.default_step is not None:
+                        step = self._default_step(cls, spec, problems)
                     for key in ("ports", "vectors", "energy"):
                         if getattr(spec, key):
                             raise BlockConfigError(
@@ -179,6 +181,17 @@ class Plan:
                 continue
             block.rate_ratio = int(round(step / self.base_step))
             self.blocks.append(block)
+
+    def _default_step(self, cls, spec, problems: ProblemCollector) -> float:
+        """A block type's own rate (a 500 Hz controller), if the base step divides it."""
+        ratio = cls.default_step / self.base_step
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            problems.add(f"{cls.type_name} steps at {cls.default_step} s by default, not an "
+                         f"integer multiple of the base step {self.base_step} s",
+                         self.diagram.where(spec.path), spec.path,
+                         "give the block a step: of its own")
+            return self.base_step
+        return cls.default_step
 
     def _resolve_paths(self, cls, spec) -> dict:
         """Parameters of kind ``path``, made relative to the YAML file that wrote them."""

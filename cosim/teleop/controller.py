@@ -193,6 +193,7 @@ class LeeLiController(Block):
     """The passive bilateral controller of Lee & Li (see the module docstring)."""
 
     discrete_time = True
+    default_step = 0.002  # 500 Hz, as in the paper's experiments
     parameters = (
         Parameter("rho", 15.0, "", "power scaling rho (1), (3)"),
         Parameter("eta", 0.6, "", "inertia scaling eta (12), (49)"),

@@ -17,7 +17,7 @@ blocks:
     use: ../environments/wall_kelvin_voigt.yaml
   controller:
     type: LeeLiController
-    step: 0.002                     # 500 Hz, as in the paper
+    step: 0.002                     # 500 Hz, as in the paper (also the block's default)
     parameters:
       rho: 15.0                     # power scaling
       eta: 0.6                      # inertia scaling
