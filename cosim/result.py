@@ -70,9 +70,7 @@ class Result:
         self.steps = steps
         self.columns = list(plan.record_columns)
         self.times = plan.times[recorder.steps[:recorder.rows]]
-        data = recorder.data[:recorder.rows]
-        visible = plan.visible_columns
-        self.data = data if visible.size == data.shape[1] else data[:, visible]
+        self.data = recorder.data[:recorder.rows]
         names = plan.layout.names
         self.port_energy = {f"{names[p.block]}.{p.name}": float(e)
                             for p, e in zip(plan.layout.ports, meter.energy)}

@@ -60,7 +60,7 @@ def run_plan(plan: Plan) -> Result:
     n_steps = plan.n_steps
     jacobi = plan.algorithm == "jacobi"
     ny = plan.layout.n_outputs
-    recorder = Recorder(plan.store_index, ny, n_steps, plan.record_every)
+    recorder = Recorder(plan.record_index, ny, n_steps, plan.record_every)
     observers = [recorder]
     store = recorder
     if plan.record_every > 1 and plan.meter_index.size:
@@ -197,7 +197,7 @@ def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
     else:  # only a recorded input shows it: name the input
         row, col = bad
     step = int(recorder.steps[row])
-    name = plan.store_columns[col]
+    name = plan.record_columns[col]
     value = recorder.data[row, col]
     error = _NonFiniteError(f"signal {name} became {value} (not finite)",
                             name.split(".")[0], float(plan.times[step]), step)

@@ -319,17 +319,19 @@ class Plan:
                 except SelectionError as exc:
                     problems.add(str(exc), self.diagram.where(path), path)
             self.record_index = np.array(sorted(set(chosen)), dtype=np.intp)
-        self.record_columns = [columns[i] for i in self.record_index]
-        # The recorder also keeps the port signals the power meter reads, so the
-        # meter costs nothing per step; they are hidden from the result unless asked.
+        # The energy audit needs every port signal and every energy output, whatever
+        # the diagram asked to record: they are always kept (the power meter then
+        # reads them from the recorder and costs nothing per step).
         meter = [int(i) for p in layout.ports for i in np.concatenate([p.effort, p.flow])]
         self.meter_index = np.array(sorted(set(meter)), dtype=np.intp)
-        if self.record_every == 1:
-            self.store_index = np.union1d(self.record_index, self.meter_index).astype(np.intp)
-        else:
-            self.store_index = self.record_index
-        self.store_columns = [columns[i] for i in self.store_index]
-        self.visible_columns = np.searchsorted(self.store_index, self.record_index)
+        energy = [p.exact_energy for p in layout.ports if p.exact_energy is not None]
+        for b, block in enumerate(self.blocks):
+            for name in (block.stored_energy, block.dissipated_energy):
+                if name is not None and name in layout.signals[b]:
+                    energy.append(layout.signals[b][name].start)
+        self.record_index = np.union1d(self.record_index,
+                                       np.array(meter + energy, dtype=np.intp)).astype(np.intp)
+        self.record_columns = [columns[i] for i in self.record_index]
 
     # ----------------------------------------------------------------- memory
     def _allocate(self, layout: Layout) -> None:
