@@ -78,13 +78,17 @@ class Result:
                                 f"{plan.layout.ports[i].name}" for i in b.ports])
                       for b in plan.layout.bonds]
         self.order = plan.order
+        self.block_types = {b.name: b.type_name for b in plan.blocks}
         self.algorithm = plan.algorithm
         self.base_step = plan.base_step
         self.start, self.stop = plan.start, plan.stop
         self.diagram_digest = plan.diagram.digest()
         self.overrides = dict(plan.diagram.overrides)
         self.source = str(plan.diagram.source) if plan.diagram.source else None
+        self.record_every = plan.record_every
+        self.audit_spec = plan.audit_spec
         self._df = None
+        self._audit = None
 
     @property
     def ok(self) -> bool:
@@ -103,6 +107,23 @@ class Result:
         """The samples of one recorded column."""
         return self.data[:, self.columns.index(column)]
 
+    def audit(self) -> dict:
+        """The energy audit of this run (see :mod:`cosim.energy.audit`).
+
+        Raises
+        ------
+        ValueError
+            If the run was recorded with ``record.every`` > 1 (the audit needs
+            every base step).
+        """
+        if self._audit is None:
+            from cosim.energy.audit import audit
+            if self.record_every != 1:
+                raise ValueError("the audit needs every base step recorded; this run used "
+                                 f"record.every = {self.record_every}")
+            self._audit = audit(self.times, self.__getitem__, self.audit_spec)
+        return self._audit
+
     def run_info(self) -> dict:
         """The content of ``run.json``."""
         return {
@@ -117,11 +138,14 @@ class Result:
             "time": {"start": self.start, "stop": self.stop, "step": self.base_step},
             "algorithm": self.algorithm,
             "evaluation_order": self.order,
+            "block_types": self.block_types,
             "steps": self.steps,
             "samples": int(self.data.shape[0]),
             "wall_time_s": self.wall_time,
             "port_energy_J": self.port_energy,
             "bonds": {name: ports for name, ports in self.bonds},
+            "record_every": self.record_every,
+            "audit_spec": self.audit_spec.to_dict(),
             "versions": _versions(),
         }
 

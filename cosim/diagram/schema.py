@@ -106,6 +106,25 @@ RECORD = {
     ],
 }
 
+GROUP = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["blocks"],
+    "properties": {
+        "blocks": {"type": "array", "items": {"type": "string"}, "minItems": 1},
+        "weights": {"type": "object", "additionalProperties": {"type": ["number", "string"]}},
+        "storage": {"type": "array", "items": {"type": "string"}},
+        "checks": {"type": "array", "items": {"enum": ["passivity"]}},
+        "description": {"type": "string"},
+    },
+}
+
+AUDIT = {
+    "type": "object",
+    "additionalProperties": False,
+    "properties": {"groups": {"type": "object", "additionalProperties": GROUP}},
+}
+
 DIAGRAM = {
     "type": "object",
     "additionalProperties": False,
@@ -126,6 +145,7 @@ DIAGRAM = {
         "bonds": {"type": "array", "items": BOND},
         "record": RECORD,
         "events": {"type": "array", "items": EVENT},
+        "audit": AUDIT,
     },
 }
 

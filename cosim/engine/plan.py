@@ -115,6 +115,8 @@ class Plan:
             self._resolve_events(layout, problems)
             self._resolve_record(layout, problems)
             problems.raise_if_any()
+            from cosim.energy.spec import build_spec
+            self.audit_spec = build_spec(self)
             self._allocate(layout)
         except BaseException:
             self.close()

@@ -1,0 +1,1 @@
+"""The energy audit: metering rule, bond residuals, block balances, group passivity, reports."""
