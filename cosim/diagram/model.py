@@ -170,12 +170,16 @@ class Diagram:
         from cosim.engine.plan import Plan
         return Plan(self, **options)
 
-    def run(self, stop_time: float | None = None, **options):
-        """Plan and run the diagram; returns a :class:`cosim.result.Result`."""
+    def run(self, stop_time: float | None = None, progress: bool = False, **options):
+        """Plan and run the diagram; returns a :class:`cosim.result.Result`.
+
+        ``progress`` shows a progress bar (simulated time, speed) when stderr is a
+        terminal.
+        """
         from cosim.engine.loop import run_plan
         plan = self.plan(stop_time=stop_time, **options)
         try:
-            return run_plan(plan)
+            return run_plan(plan, progress=progress)
         finally:
             plan.close()
 

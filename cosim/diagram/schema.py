@@ -113,7 +113,11 @@ GROUP = {
     "properties": {
         "blocks": {"type": "array", "items": {"type": "string"}, "minItems": 1},
         "weights": {"type": "object", "additionalProperties": {"type": ["number", "string"]}},
-        "storage": {"type": "array", "items": {"type": "string"}},
+        "storage": {"type": "array", "items": {"oneOf": [
+            {"type": "string"},
+            {"type": "object", "additionalProperties": False, "required": ["signal"],
+             "properties": {"signal": {"type": "string"},
+                            "weight": {"type": ["number", "string"]}}}]}},
         "checks": {"type": "array", "items": {"enum": ["passivity"]}},
         "description": {"type": "string"},
     },

@@ -109,7 +109,7 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
         supply = np.zeros_like(times)
         for name in group.boundary:
             supply = supply + group.weights.get(name, 1.0) * series[f"port:{name}"]
-        storage0 = float(sum(column(c)[0] for c in group.storage))
+        storage0 = float(sum(weight * column(c)[0] for c, weight in group.storage))
         series[f"group:{group.name}"] = supply
         margin_series = supply + storage0
         scale = max(abs(storage0), float(np.max(np.abs(supply))), 1e-300)

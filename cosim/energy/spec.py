@@ -48,8 +48,8 @@ class GroupSpec:
     ----------
     weights : dict
         Boundary port -> weight (rho for the human side, say).
-    storage : list
-        Columns whose values at the start make the initial storage [J].
+    storage : list of [column, weight]
+        Weighted columns whose values at the start make the initial storage [J].
     checks : list
         Names of the checks ("passivity").
     """
@@ -187,16 +187,26 @@ def _groups(plan, ports, bonds, blocks, columns) -> list:
                 weights[port] = evaluate_weight(text, parameters)
             except ValueError as exc:
                 problems.append(Problem(str(exc), plan.diagram.where(where), where))
-        storage = g.get("storage")
-        if storage is None:
-            storage = [b.stored for b in blocks if b.name in inside and b.stored]
-        for k, col in enumerate(storage):
+        given = g.get("storage")
+        if given is None:
+            given = [b.stored for b in blocks if b.name in inside and b.stored]
+        storage = []
+        for k, item in enumerate(given):
+            where = path + ("storage", k)
+            col = item["signal"] if isinstance(item, dict) else item
             if col not in columns:
-                where = path + ("storage", k)
                 problems.append(Problem(f"group '{name}': no recorded signal '{col}'",
                                         plan.diagram.where(where), where,
                                         did_you_mean(col, columns)))
-        out.append(GroupSpec(name, members, boundary, weights, list(storage),
+                continue
+            try:
+                weight = evaluate_weight(item.get("weight", 1.0), parameters) \
+                    if isinstance(item, dict) else 1.0
+            except ValueError as exc:
+                problems.append(Problem(str(exc), plan.diagram.where(where), where))
+                continue
+            storage.append([col, weight])
+        out.append(GroupSpec(name, members, boundary, weights, storage,
                              list(g.get("checks", ["passivity"]))))
     if problems:
         raise DiagramError(problems)

@@ -23,6 +23,7 @@ recording up to the last complete sample.
 
 from __future__ import annotations
 
+import sys
 import time as _time
 
 import numpy as np
@@ -44,8 +45,14 @@ def _apply_event(plan: Plan, event) -> None:
         plan.s[event.input_index] = event.value
 
 
-def run_plan(plan: Plan) -> Result:
+def run_plan(plan: Plan, progress: bool = False) -> Result:
     """Run a plan from start to stop.
+
+    Parameters
+    ----------
+    plan : Plan
+    progress : bool
+        Show a progress bar on a terminal (simulated time and real-time factor).
 
     Returns
     -------
@@ -92,6 +99,7 @@ def run_plan(plan: Plan) -> Result:
     n = at = 0  # at: the step whose time the running call computes
     checked = 0
     wall0 = _time.perf_counter()
+    bar = ProgressBar(plan, wall0) if progress else None
     try:
         for current in plan.slots:  # FMUs leave initialization mode here
             current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
@@ -147,6 +155,8 @@ def run_plan(plan: Plan) -> Result:
                 _check_finite(plan, recorder, checked)
                 checked = recorder.rows
                 meter.consume(store.rows)
+                if bar is not None:
+                    bar.show(times[n])
             n += 1
         _check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
@@ -163,8 +173,38 @@ def run_plan(plan: Plan) -> Result:
                                 current.block.name if current else None, float(times[at]), at)
         error.__cause__ = exc
     meter.consume(store.rows)
+    if bar is not None:
+        bar.close(times[n])
     wall = _time.perf_counter() - wall0
     return Result(plan, recorder, meter, status, error, wall, n)
+
+
+class ProgressBar:
+    """A tqdm bar over simulated time with the real-time factor, on terminals only."""
+
+    def __init__(self, plan: Plan, wall0: float):
+        self.bar = None
+        if not sys.stderr.isatty():
+            return
+        from tqdm import tqdm
+        self.start, self.wall0 = plan.start, wall0
+        self.bar = tqdm(total=plan.stop - plan.start, unit="s", unit_scale=False,
+                        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim {postfix}",
+                        leave=False, file=sys.stderr, mininterval=0.25)
+
+    def show(self, t: float) -> None:
+        if self.bar is None:
+            return
+        wall = _time.perf_counter() - self.wall0
+        self.bar.n = t - self.start
+        self.bar.set_postfix_str(f"{(t - self.start) / max(wall, 1e-9):.1f}x real time",
+                                 refresh=False)
+        self.bar.refresh()
+
+    def close(self, t: float) -> None:
+        if self.bar is not None:
+            self.show(t)
+            self.bar.close()
 
 
 class _NonFiniteError(SimulationError):

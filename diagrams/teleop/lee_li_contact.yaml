@@ -43,3 +43,16 @@ connections:
   - {from: wall.F, to: f2_filter.u, check_units: false}
   - {from: f2_filter.y, to: f2_delay.u}
   - {from: f2_delay.y, to: controller.f_slave, check_units: false}
+audit:
+  groups:
+    teleoperator:          # energetic passivity (3): scaled human + environment supply
+      blocks: [master, slave, controller]
+      weights: {master.tip: controller.rho}
+      storage:             # kappa_rho(0) (5) plus the controller storage kappa_c(0) (63)
+        - {signal: master.E_kinetic, weight: controller.rho}
+        - slave.E_kinetic
+        - controller.kappa_c
+    controller:            # controller passivity (4)/(64)
+      blocks: [controller]
+      weights: {controller.master: controller.rho}
+      storage: [controller.kappa_c]

@@ -1,0 +1,75 @@
+"""Reading a recorded run back and writing its audit, for ``cosim audit`` and ``cosim report``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cosim.energy.audit import audit
+from cosim.energy.spec import AuditSpec
+from cosim.errors import CosimError
+from cosim.result import atomic_path
+
+
+class RunFilesError(CosimError):
+    """A run directory lacks what the audit needs."""
+
+
+def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
+    """``run.json`` and the time series of a run directory.
+
+    Raises
+    ------
+    RunFilesError
+        Naming the missing or unreadable file.
+    """
+    directory = Path(directory)
+    info_path = directory / "run.json"
+    try:
+        info = json.loads(info_path.read_text())
+    except FileNotFoundError:
+        raise RunFilesError(f"{info_path} not found: is {directory} a run directory "
+                            "(written by cosim run)?") from None
+    except json.JSONDecodeError as exc:
+        raise RunFilesError(f"{info_path} is not valid JSON: {exc}") from None
+    for name, reader in (("timeseries.parquet", pd.read_parquet), ("timeseries.csv", pd.read_csv)):
+        path = directory / name
+        if path.exists():
+            return info, reader(path)
+    raise RunFilesError(f"{directory} has no timeseries.parquet or timeseries.csv")
+
+
+def audit_run(info: dict, df: pd.DataFrame) -> dict:
+    """The audit of a recorded run, recomputed from its files."""
+    if "audit_spec" not in info:
+        raise RunFilesError("run.json has no audit_spec (written by an older cosim?)")
+    if info.get("record_every", 1) != 1:
+        raise RunFilesError("the audit needs every base step recorded; this run used "
+                            f"record.every = {info['record_every']}")
+    spec = AuditSpec.from_dict(info["audit_spec"])
+    missing = sorted({c for p in spec.ports for c in p.held + p.moving} - set(df.columns))
+    if missing:
+        raise RunFilesError(f"the time series lacks port signals the audit needs: {missing}")
+    return audit(df["time"].to_numpy(), lambda c: df[c].to_numpy(), spec)
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def write_audit(directory: str | Path, result: dict) -> Path:
+    """Write ``audit.json`` (everything but the time series) atomically."""
+    path = Path(directory) / "audit.json"
+    body = {k: v for k, v in result.items() if k != "series"}
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(_plain(body), indent=2) + "\n")
+    return path
