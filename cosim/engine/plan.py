@@ -239,6 +239,8 @@ class Plan:
             b = index[spec.block]
             block = self.blocks[b]
             step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
+            # A block sampling every k base steps sees the change at its next sample.
+            step = -(-step // block.rate_ratio) * block.rate_ratio
             if spec.parameter is not None:
                 names = [p.name for p in block.parameters]
                 if spec.parameter not in names:
