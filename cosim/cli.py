@@ -1,7 +1,8 @@
-"""The ``cosim`` command: run, validate, info.
+"""The ``cosim`` command: run, validate, info, audit, report.
 
 Exit codes: 0 success; 1 the run failed or was interrupted (what was recorded
-is kept); 2 the diagram or the command line is invalid.
+is kept), or a passivity check of the audit failed; 2 the diagram, the run
+directory or the command line is invalid.
 """
 
 from __future__ import annotations
@@ -40,17 +41,49 @@ def cmd_run(args) -> int:
     diagram = load(args.diagram, _overrides(args.set))
     out = Path(args.out) if args.out else _default_out(Path(args.diagram))
     _prepare_out(out, args.force)
-    result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm)
+    result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
+                         progress=not args.quiet)
     result.save(out, "csv" if args.csv else "parquet")
     print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
           f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
           f"{len(result.columns)} signals, python loop, {result.algorithm}")
-    for name, energy in result.port_energy.items():
-        print(f"  energy into {name}: {energy:+.6g} J")
+    passed = True
+    if result.record_every == 1:
+        report = _audit_and_report(out, result.audit(), result.df, result.run_info(),
+                                   not args.no_report)
+        passed = report["summary"]["passed"]
     print(f"wrote {out}/")
     if result.error:
         print(f"error: {result.error}", file=sys.stderr)
         return 1
+    return 0 if passed else 1
+
+
+def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool) -> dict:
+    """Write audit.json (and the reports) and print the summary."""
+    from cosim.energy.files import write_audit
+    from cosim.energy.report import summary_text, write_reports
+    write_audit(directory, audit)
+    if report:
+        write_reports(directory, audit, df, info)
+    print(summary_text(audit, info))
+    return audit
+
+
+def cmd_audit(args) -> int:
+    from cosim.energy.files import audit_run, read_run
+    info, df = read_run(args.directory)
+    audit = audit_run(info, df)
+    _audit_and_report(Path(args.directory), audit, df, info, report=False)
+    return 0 if audit["summary"]["passed"] else 1
+
+
+def cmd_report(args) -> int:
+    from cosim.energy.files import audit_run, read_run
+    info, df = read_run(args.directory)
+    audit = audit_run(info, df)
+    _audit_and_report(Path(args.directory), audit, df, info, report=True)
+    print(f"wrote {Path(args.directory) / 'report.html'} and report.md")
     return 0
 
 
@@ -89,7 +122,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--stop-time", type=float, help="override time.stop [s]")
     run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
     run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
+    run.add_argument("--no-report", action="store_true",
+                     help="write audit.json but not report.md / report.html")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+
+    aud = sub.add_parser("audit", help="recompute the energy audit of a recorded run; "
+                                       "exit 1 if a check failed")
+    aud.add_argument("directory")
+    aud.set_defaults(func=cmd_audit)
+
+    rep = sub.add_parser("report", help="rebuild report.md and report.html of a recorded run")
+    rep.add_argument("directory")
+    rep.set_defaults(func=cmd_report)
 
     val = sub.add_parser("validate", help="check a diagram without running it")
     val.add_argument("diagram")

@@ -97,7 +97,8 @@ def test_run_writes_the_time_series_and_run_json(tmp_path, capsys, oscillator):
     assert printed.startswith("ok: 10000 steps of 0.0005 s (0 -> 5 s)")
     assert "energy into plant.flange" in printed and "energy into coupling.flange" in printed
     assert f"wrote {out}/" in printed
-    assert sorted(p.name for p in out.iterdir()) == ["run.json", "timeseries.parquet"]
+    assert sorted(p.name for p in out.iterdir()) == ["audit.json", "report.html", "report.md",
+                                                     "run.json", "timeseries.parquet"]
 
     df = pd.read_parquet(out / "timeseries.parquet")
     assert df.columns[0] == "time"
@@ -129,7 +130,8 @@ def test_run_writes_the_time_series_and_run_json(tmp_path, capsys, oscillator):
 def test_run_csv_round_trips_to_the_same_numbers(tmp_path, capsys, oscillator):
     out = tmp_path / "csv"
     assert main(["run", str(OSC), "--out", str(out), "--csv"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["run.json", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["audit.json", "report.html", "report.md",
+                                                     "run.json", "timeseries.csv"]
     df = pd.read_csv(out / "timeseries.csv")
     same_frame(df, oscillator.df)
 
@@ -369,3 +371,37 @@ def test_exit_codes_seen_by_the_shell(tmp_path, broken, fault):
     usage = cli("run")
     assert usage.returncode == 2
     assert "usage:" in usage.stderr
+
+
+def test_audit_recomputes_the_recorded_audit_and_report_rebuilds_the_reports(tmp_path):
+    import json
+    out = tmp_path / "run"
+    assert main(["run", str(ROOT / "diagrams/teleop/lee_li_contact.yaml"), "--out", str(out),
+                 "--stop-time", "1.0", "--quiet"]) == 0
+    first = json.loads((out / "audit.json").read_text())
+    (out / "report.html").unlink()
+    assert main(["audit", str(out)]) == 0
+    again = json.loads((out / "audit.json").read_text())
+    assert again == first
+    assert main(["report", str(out)]) == 0
+    assert (out / "report.html").stat().st_size > 10_000
+
+
+def test_audit_exits_1_when_a_check_fails(tmp_path):
+    diagram = tmp_path / "negative.yaml"
+    diagram.write_text("""
+time: {start: 0, stop: 1, step: 0.001}
+blocks:
+  mass: {type: Mass, parameters: {m: 1.0, v0: 1.0}}
+  damper: {type: SpringDamper, parameters: {k: 0.0, c: -1.0}}
+bonds:
+  - {between: [mass.flange, damper.flange]}
+audit:
+  groups:
+    damper: {blocks: [damper], storage: []}
+""")
+    out = tmp_path / "run"
+    assert main(["run", str(diagram), "--out", str(out), "--no-report"]) == 1
+    assert not (out / "report.html").exists() and (out / "audit.json").exists()
+    assert main(["audit", str(out)]) == 1
+    assert main(["audit", str(tmp_path / "nothing")]) == 2

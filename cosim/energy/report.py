@@ -1,0 +1,672 @@
+"""Reports of an energy audit: a text summary, ``report.md``, a self-contained ``report.html``.
+
+``write_reports(DIR, audit, df, run)`` writes both files atomically (temporary
+file, then rename) from the audit dict (:func:`cosim.energy.audit.audit`), the
+recorded time series and the content of ``run.json``:
+
+* ``report.md``: status, the passivity checks, and tables of ports, bonds and
+  block balances, every number with 4 significant digits;
+* ``report.html``: the same tables (PASS/FAIL coloured) and the figures,
+  embedded as base64 PNG, with no external reference of any kind: energy per
+  port over time, bond residuals, each group's supply against minus its initial
+  storage (violations shaded red) and, for a ``LeeLiController`` block, the
+  panels of the paper (joint angles master vs slave, coordination error, tip
+  forces, flywheel energies with p(t), energy inflow and the controller's
+  summed supply against kappa_c).
+
+A run that did not finish is said so at the top of both files.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from cosim.result import atomic_path
+
+#: The block type whose panels (the paper's figures) the HTML report adds.
+CONTROLLER_TYPE = "LeeLiController"
+
+#: Resolution of the embedded figures [dots per inch]; fonts below are in points.
+DPI = 100
+_STYLE = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11,
+          "legend.fontsize": 10, "xtick.labelsize": 10, "ytick.labelsize": 10,
+          "figure.titlesize": 13, "axes.grid": True, "grid.alpha": 0.35}
+
+
+def fmt(value) -> str:
+    """A number with 4 significant digits ("{:.4g}"); "n/a" for None."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value) + 0.0:.4g}"   # + 0.0: no "-0"
+    return str(value)
+
+
+# ============================================================================ content
+
+def _diagram_name(run: dict) -> str:
+    source = run.get("diagram")
+    return Path(source).stem if source else "(diagram from a string)"
+
+
+def _incomplete(run: dict) -> str | None:
+    """The error line of a run that did not finish, None for a complete run."""
+    status = run.get("status", "ok")
+    if status == "ok":
+        return None
+    return f"{status}: {run.get('error') or 'no error recorded'}"
+
+
+def check_rows(audit: dict) -> list[dict]:
+    """One row per group check: group, check, passed, margin_J, t_min_s, violations (list)."""
+    rows = []
+    for group, g in audit.get("groups", {}).items():
+        for check, c in g.get("checks", {}).items():
+            rows.append({"group": group, "check": check, "passed": bool(c["passed"]),
+                         "margin_J": c["margin_J"], "t_min_s": c["t_min_s"],
+                         "violations": list(c.get("violations", []))})
+    return rows
+
+
+def summary_text(audit: dict, run: dict) -> str:
+    """The plain-text summary of an audit (what ``cosim audit DIR`` prints).
+
+    One line per group check (PASS/FAIL, margin [J], time of the minimum,
+    number of violation intervals), per port (sampled energy into the block
+    [J]), per bond (residual [J] and fraction), per block balance (residual
+    [J]), then the run status.
+    """
+    lines = [f"energy audit of {_diagram_name(run)}"
+             + (f" ({run['diagram']})" if run.get("diagram") else "")]
+    problem = _incomplete(run)
+    if problem:   # an error may span lines (what an FMU logged): continuation indented
+        lines.append("RUN INCOMPLETE: " + problem.rstrip().replace("\n", "\n    "))
+    rows = check_rows(audit)
+    if rows:
+        width = max(len(f"{r['group']}.{r['check']}") for r in rows)
+        for r in rows:
+            n = len(r["violations"])
+            lines.append(f"check {r['group'] + '.' + r['check']:<{width}}  "
+                         f"{'PASS' if r['passed'] else 'FAIL'}  margin {fmt(r['margin_J'])} J"
+                         f"  min at t = {fmt(r['t_min_s'])} s  "
+                         f"{n} violation interval{'' if n == 1 else 's'}")
+    else:
+        lines.append("check (none: the diagram declares no audit.groups)")
+    ports = audit.get("ports", {})
+    width = max((len(p) for p in ports), default=0)
+    for name, p in ports.items():
+        lines.append(f"port  energy into {name:<{width}}  {fmt(p['energy_J'])} J")
+    bonds = audit.get("bonds", {})
+    width = max((len(b) for b in bonds), default=0)
+    for name, b in bonds.items():
+        lines.append(f"bond  {name:<{width}}  residual {fmt(b['residual_J'])} J  "
+                     f"fraction {fmt(b['residual_fraction'])}")
+    blocks = audit.get("blocks", {})
+    width = max((len(b) for b in blocks), default=0)
+    for name, b in blocks.items():
+        lines.append(f"block {name:<{width}}  balance residual {fmt(b['balance_residual_J'])} J"
+                     f"  fraction {fmt(b['balance_fraction'])}")
+    summary = audit.get("summary", {})
+    failed = summary.get("failed", [])
+    count = summary.get("checks", len(rows))
+    lines.append(f"checks: {count}, " + (f"FAILED: {', '.join(failed)}" if failed
+                                          else "all passed" if count else "none to pass"))
+    lines.append(f"status: {run.get('status', 'ok')}")
+    return "\n".join(lines) + "\n"
+
+
+def _tables(audit: dict) -> dict:
+    """The report's tables as (header, rows of cells); cells are strings."""
+    checks = [[r["group"], r["check"], "PASS" if r["passed"] else "FAIL", fmt(r["margin_J"]),
+               fmt(r["t_min_s"]), str(len(r["violations"]))] for r in check_rows(audit)]
+    ports = [[name, p["block"], p["kind"], fmt(p["energy_J"]), fmt(p["exact_energy_J"]),
+              fmt(p["exact_minus_sampled_J"])] for name, p in audit.get("ports", {}).items()]
+    bonds = [[name, " / ".join(b["ports"]), fmt(b["through_J"]), fmt(b["residual_J"]),
+              fmt(b["residual_fraction"]), fmt(b["exact_residual_J"])]
+             for name, b in audit.get("bonds", {}).items()]
+    blocks = [[name, fmt(b["energy_in_J"]), fmt(b["stored_change_J"]), fmt(b["dissipated_J"]),
+               fmt(b["balance_residual_J"]), fmt(b["balance_fraction"])]
+              for name, b in audit.get("blocks", {}).items()]
+    return {
+        "checks": (["group", "check", "passed", "margin_J", "t_min_s", "violations"], checks),
+        "ports": (["port", "block", "kind", "energy_J", "exact_J", "exact_minus_sampled_J"],
+                  ports),
+        "bonds": (["bond", "ports", "through_J", "residual_J", "residual_fraction",
+                   "exact_residual_J"], bonds),
+        "blocks": (["block", "energy_in_J", "stored_change_J", "dissipated_J",
+                    "balance_residual_J", "balance_fraction"], blocks),
+    }
+
+
+_SECTIONS = (
+    ("checks", "Passivity checks",
+     ("Weighted supply through each group's boundary plus its initial storage, at every "
+      "sample: the margin is the minimum, t_min_s its time, violations the number of "
+      "intervals below zero."),
+     "No checks: the diagram declares no `audit.groups`."),
+    ("ports", "Ports",
+     ("Sampled energy into each block through each power port; exact is the block's own "
+      "integral where it keeps one."), "No power ports."),
+    ("bonds", "Bonds",
+     ("Residual = sum of the energies into both sides: what the sampled coupling created "
+      "(> 0) or destroyed (< 0); fraction = residual / energy through."), "No bonds."),
+    ("blocks", "Block balances",
+     "Energy in - change of storage - dissipation.",
+     "No block declares its stored energy."),
+)
+
+
+def _run_facts(run: dict) -> list[str]:
+    time = run.get("time") or {}
+    facts = []
+    if run.get("diagram"):
+        facts.append(f"diagram: {run['diagram']}")
+    if time:
+        facts.append(f"time: {fmt(time.get('start'))} to {fmt(time.get('stop'))} s, "
+                     f"step {fmt(time.get('step'))} s")
+    if run.get("algorithm"):
+        facts.append(f"algorithm: {run['algorithm']}")
+    if run.get("steps") is not None:
+        facts.append(f"steps: {run['steps']}, samples: {run.get('samples', 'n/a')}")
+    if run.get("status", "ok") != "ok" and run.get("samples") and time.get("step"):
+        last = (time.get("start") or 0.0) + (run["samples"] - 1) * time["step"] \
+            * run.get("record_every", 1)
+        facts.append(f"recorded up to t = {fmt(last)} s of the planned {fmt(time.get('stop'))} s")
+    if run.get("overrides"):
+        facts.append("overrides: " + ", ".join(f"{k}={v}" for k, v in run["overrides"].items()))
+    return facts
+
+
+def markdown_report(audit: dict, run: dict) -> str:
+    """The content of ``report.md``."""
+    out = [f"# Energy report: {_diagram_name(run)}", ""]
+    problem = _incomplete(run)
+    if problem:
+        error = (run.get("error") or problem).rstrip()
+        first, _, rest = error.partition("\n")
+        out += [f"> **RUN INCOMPLETE: {first}**", ">",
+                f"> status `{run.get('status')}`: the audit covers only what was recorded.", ""]
+        if rest:
+            out += ["```text", error, "```", ""]
+    out += [f"**Status:** {run.get('status', 'ok')}", ""]
+    out += [f"- {fact}" for fact in _run_facts(run)] + [""]
+    tables = _tables(audit)
+    for key, title, note, empty in _SECTIONS:
+        header, rows = tables[key]
+        out += [f"## {title}", "", note, ""]
+        if not rows:
+            out += [empty, ""]
+            continue
+        out.append("| " + " | ".join(header) + " |")
+        out.append("|" + "|".join("---" for _ in header) + "|")
+        out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+        out.append("")
+        if key == "checks":
+            for r in check_rows(audit):
+                if r["violations"]:
+                    shown = ", ".join(f"[{fmt(a)}, {fmt(b)}] s" for a, b in r["violations"][:10])
+                    more = len(r["violations"]) - 10
+                    out += [f"Violations of {r['group']}.{r['check']}: {shown}"
+                            + (f" and {more} more" if more > 0 else ""), ""]
+    out += ["## Summary", "", "```text", summary_text(audit, run).rstrip("\n"), "```", ""]
+    return "\n".join(out)
+
+
+# ============================================================================ figures
+
+@contextmanager
+def _figure(**kwargs):
+    """A figure outside pyplot (no global state, nothing to close), in the report's style.
+
+    The Agg canvas renders it, whatever backend the session uses.
+    """
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    with matplotlib.rc_context(_STYLE):
+        fig = Figure(dpi=DPI, layout="constrained", **kwargs)
+        FigureCanvasAgg(fig)
+        try:
+            yield fig
+        finally:
+            fig.clear()
+
+
+def _png(fig) -> str:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _series(audit: dict, df, run: dict) -> dict:
+    """The audit's time series; recomputed from the recording if the audit dict lacks them."""
+    series = audit.get("series")
+    if series is not None and "time" in series:
+        return series
+    spec = run.get("audit_spec")
+    if spec is None or df is None or len(df) < 2:
+        return {"time": np.asarray(df["time"]) if df is not None else np.zeros(0)}
+    from cosim.energy.audit import audit as compute
+    from cosim.energy.spec import AuditSpec
+    return compute(np.asarray(df["time"], dtype=float),
+                   lambda c: np.asarray(df[c], dtype=float), AuditSpec.from_dict(spec))["series"]
+
+
+def _fig_ports(series: dict, audit: dict, run: dict) -> str:
+    """One line per port; both sides of a bond share a colour, impedance sides dashed."""
+    t = series["time"]
+    sign = {p["name"]: p["sign"] for p in (run.get("audit_spec") or {}).get("ports", [])}
+    ordered = [p for b in audit.get("bonds", {}).values() for p in b["ports"]]
+    ordered += [p for p in audit.get("ports", {}) if p not in ordered]
+    colour, pairs = {}, 0
+    for b in audit.get("bonds", {}).values():
+        for p in b["ports"]:
+            colour[p] = f"C{pairs % 10}"
+        pairs += 1
+    for p in ordered:
+        if p not in colour:
+            colour[p] = f"C{pairs % 10}"
+            pairs += 1
+    with _figure(figsize=(11, 5)) as fig:
+        ax = fig.add_subplot()
+        for name in ordered:
+            if f"port:{name}" in series:
+                ax.plot(t, series[f"port:{name}"], label=name, color=colour[name],
+                        lw=1.6 if sign.get(name, 1.0) > 0 else 1.4,
+                        ls="-" if sign.get(name, 1.0) > 0 else "--")
+        ax.set(title="Energy per port over time (into the block)", xlabel="time [s]",
+               ylabel="cumulative energy in [J]")
+        fig.legend(loc="outside right upper", title="one colour per bond;\ndashed: impedance side")
+        return _png(fig)
+
+
+def _fig_bonds(audit: dict) -> str:
+    bonds = audit["bonds"]
+    names = list(bonds)
+    residual = np.array([bonds[n]["residual_J"] for n in names])
+    with _figure(figsize=(10, 4.5)) as fig:
+        ax = fig.add_subplot()
+        colours = ["tab:red" if r > 0 else "tab:blue" for r in residual]
+        bars = ax.bar(names, residual, color=colours)
+        labels = [f"{fmt(r)} J\nfraction {fmt(bonds[n]['residual_fraction'])}"
+                  for n, r in zip(names, residual)]
+        ax.bar_label(bars, labels=labels, padding=3, fontsize=10)
+        ax.axhline(0.0, color="black", lw=0.8)
+        span = float(np.max(np.abs(residual))) if residual.size else 0.0
+        span = span if span > 0 else 1.0
+        ax.set_ylim(min(0.0, residual.min()) - 0.45 * span, max(0.0, residual.max()) + 0.45 * span)
+        ax.set(title="Bond residuals (energy created by the sampled coupling)",
+               xlabel="bond", ylabel="residual [J]")
+        from matplotlib.patches import Patch
+        ax.legend(handles=[Patch(color="tab:red", label="residual > 0: energy created"),
+                           Patch(color="tab:blue", label="residual < 0: energy destroyed")],
+                  loc="upper left")
+        return _png(fig)
+
+
+def _fig_group(name: str, group: dict, series: dict, base_step: float) -> str:
+    """Supply against -initial storage (top) and the supply alone, zoomed (bottom)."""
+    t = series["time"]
+    supply = series[f"group:{name}"]
+    floor = -group["initial_storage_J"]
+    verdicts = [f"{check} {'PASS' if c['passed'] else 'FAIL'}"
+                for check, c in group["checks"].items()]
+    weights = ", ".join(f"{p} x {fmt(w)}" for p, w in group.get("weights", {}).items())
+    with _figure(figsize=(10, 6.5)) as fig:
+        axes = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
+        for k, ax in enumerate(axes):
+            ax.plot(t, supply, lw=1.6, color="tab:blue", label="weighted supply S(t)")
+            if k == 0:
+                ax.axhline(floor, color="black", ls="--", lw=1.2,
+                           label=f"-initial storage = {fmt(floor)} J")
+            shaded = False
+            for c in group["checks"].values():
+                for a, b in c["violations"]:
+                    ax.axvspan(a, b + base_step, color="red", alpha=0.25,
+                               label=None if shaded else "violation: S < -initial storage")
+                    shaded = True
+            ax.set_ylabel("energy [J]")
+            ax.legend(loc="best")
+        axes[0].set_title(f"Group '{name}': supply vs -initial storage ({'; '.join(verdicts)})"
+                          + (f"\nweights: {weights}" if weights else ""))
+        axes[1].set_title(f"zoom on S(t): min {fmt(float(np.min(supply)))} J, "
+                          f"final {fmt(float(supply[-1]))} J")
+        axes[1].set_xlabel("time [s]")
+        return _png(fig)
+
+
+# ---------------------------------------------------------------------------- Lee & Li
+
+def _owner(audit: dict, port: str) -> str:
+    entry = audit.get("ports", {}).get(port)
+    return entry["block"] if entry else port.split(".", 1)[0]
+
+
+def _partners(audit: dict, run: dict) -> dict:
+    bonds = {n: b["ports"] for n, b in audit.get("bonds", {}).items()} or run.get("bonds", {})
+    partner = {}
+    for a, b in bonds.values():
+        partner[a], partner[b] = b, a
+    return partner
+
+
+def _effort_columns(run: dict, port: str) -> list:
+    """The effort columns of a port (held if admittance, moving if impedance)."""
+    for p in (run.get("audit_spec") or {}).get("ports", []):
+        if p["name"] == port:
+            return list(p["held"] if p["sign"] > 0 else p["moving"])
+    return []
+
+
+def _teleop_roles(controller: str, audit: dict, run: dict) -> dict:
+    """Which blocks and ports play master, slave, human and environment around a controller."""
+    partner = _partners(audit, run)
+    roles = {}
+    for side, other in (("master", "human"), ("slave", "environment")):
+        actuator = partner.get(f"{controller}.{side}")
+        if actuator is None:
+            continue
+        robot = _owner(audit, actuator)
+        roles[side] = robot
+        tips = [p for p, e in audit.get("ports", {}).items()
+                if e["block"] == robot and p != actuator and p in partner]
+        tips.sort(key=lambda p: audit["ports"][p]["kind"] != "LinearMechanicalPort")
+        if tips:
+            roles[f"{side}_tip"] = tips[0]
+            roles[f"{other}_port"] = partner[tips[0]]
+            roles[other] = _owner(audit, partner[tips[0]])
+    return roles
+
+
+def _rho(parameters: dict | None, audit: dict, roles: dict) -> tuple:
+    """(rho, where it came from), or (None, None): given, else a group weight on the master tip."""
+    if parameters and parameters.get("rho") is not None:
+        return float(parameters["rho"]), "given"
+    for g in audit.get("groups", {}).values():
+        if roles.get("master_tip") in g.get("weights", {}):
+            return float(g["weights"][roles["master_tip"]]), "group weight"
+    return None, None
+
+
+def _controller_period(df, controller: str) -> int:
+    """The controller's sample period in recorded samples: gcd of where its outputs change."""
+    columns = [c for c in df.columns if c.startswith(f"{controller}.")
+               and c.split(".", 1)[1].split("[")[0] in ("tau_master", "tau_slave", "kappa_c",
+                                                        "s_c")]
+    if not columns or len(df) < 2:
+        return 1
+    values = df[columns].to_numpy(dtype=float)
+    changes = np.flatnonzero(np.any(np.diff(values, axis=0) != 0.0, axis=1)) + 1
+    return int(np.gcd.reduce(changes)) if changes.size else 1
+
+
+def _teleop_figures(controller: str, audit: dict, df, run: dict, series: dict,
+                    parameters: dict | None) -> list[tuple[str, str]]:
+    """(title, base64 PNG) of the paper's panels for one controller; missing signals skip."""
+    t = np.asarray(df["time"], dtype=float)
+    col = df.columns
+    roles = _teleop_roles(controller, audit, run)
+    master, slave = roles.get("master"), roles.get("slave")
+    figures = []
+    deg = 180.0 / math.pi
+    rho, source = _rho(parameters, audit, roles)
+
+    if master and slave and all(f"{b}.q[{i}]" in col for b in (master, slave) for i in (0, 1)):
+        with _figure(figsize=(10, 6)) as fig:
+            axes = fig.subplots(2, 1, sharex=True)
+            for i, ax in enumerate(axes):
+                ax.plot(t, df[f"{master}.q[{i}]"] * deg, lw=1.6, label=f"master {master}.q[{i}]")
+                ax.plot(t, df[f"{slave}.q[{i}]"] * deg, lw=1.4, ls="--",
+                        label=f"slave {slave}.q[{i}]")
+                ax.set_ylabel(f"joint {i + 1} angle [deg]")
+                ax.legend(loc="best")
+            axes[-1].set_xlabel("time [s]")
+            fig.suptitle("Joint angles, master vs slave (Fig. 5/7 style)")
+            figures.append(("Joint angles", _png(fig)))
+
+    if all(f"{controller}.qE[{i}]" in col for i in (0, 1)):
+        with _figure(figsize=(10, 4.5)) as fig:
+            ax = fig.add_subplot()
+            for i in (0, 1):
+                ax.plot(t, df[f"{controller}.qE[{i}]"] * deg, lw=1.5,
+                        label=f"qE[{i}] (joint {i + 1})")
+            ax.set(title=f"Coordination error qE (7), {controller}", xlabel="time [s]",
+                   ylabel="coordination error [deg]")
+            ax.legend(loc="best")
+            figures.append(("Coordination error", _png(fig)))
+
+    human_force = _effort_columns(run, roles["human_port"]) if "human_port" in roles else []
+    env_force = (_effort_columns(run, roles["environment_port"])
+                 if "environment_port" in roles else [])
+    if human_force and env_force:
+        k = 1 if len(human_force) > 1 and len(env_force) > 1 else 0
+        h_col, e_col = human_force[k], env_force[k]
+        with _figure(figsize=(10, 4.5)) as fig:
+            ax = fig.add_subplot()
+            if rho is None:
+                ax.plot(t, df[h_col], lw=1.6,
+                        label=f"force of the human on the master, {h_col} (unscaled)")
+                title = ("Tip forces: master (unscaled: rho unknown, pass "
+                         "parameters={'rho': ...}) vs slave")
+            else:
+                ax.plot(t, rho * df[h_col], lw=1.6,
+                        label=f"rho x force of the human on the master, rho x {h_col}")
+                title = f"Tip forces: rho x master vs slave (rho = {fmt(rho)}, {source})"
+            ax.plot(t, -df[e_col], lw=1.4, ls="--",
+                    label=f"force of the slave on the environment, -{e_col}")
+            ax.set(title=title, xlabel="time [s]", ylabel="force [N]")
+            ax.legend(loc="best")
+            figures.append(("Tip forces", _png(fig)))
+
+    if all(f"{controller}.{n}" in col for n in ("E_locked", "E_shape", "p")):
+        with _figure(figsize=(10, 4.5)) as fig:
+            ax = fig.add_subplot()
+            ax.plot(t, df[f"{controller}.E_locked"], lw=1.6, label="E_locked (locked flywheel)")
+            ax.plot(t, df[f"{controller}.E_shape"], lw=1.6, label="E_shape (shape flywheel)")
+            ax.set(title=f"Flywheel energies and switching p(t) (69), {controller}",
+                   xlabel="time [s]", ylabel="flywheel energy [J]")
+            twin = ax.twinx()
+            twin.grid(False)
+            twin.plot(t, df[f"{controller}.p"], lw=1.2, color="tab:gray", ls=":", label="p(t)")
+            twin.set_ylabel("p [-]")
+            lo, hi = float(np.min(df[f"{controller}.p"])), float(np.max(df[f"{controller}.p"]))
+            twin.set_ylim(min(lo, 0.0) - 0.1, max(hi, 1.0) + 0.1)
+            handles = ax.get_legend_handles_labels()
+            more = twin.get_legend_handles_labels()
+            ax.legend(handles[0] + more[0], handles[1] + more[1], loc="best")
+            figures.append(("Flywheel energies", _png(fig)))
+
+    ports_known = all(f"port:{roles.get(k)}" in series for k in ("master_tip", "slave_tip"))
+    supply_known = all(f"{controller}.{n}" in col for n in ("s_c", "kappa_c"))
+    if ports_known or supply_known:
+        with _figure(figsize=(10, 7.5)) as fig:
+            axes = fig.subplots(2, 1, sharex=True)
+            ax = axes[0]
+            if ports_known:
+                e_h = series[f"port:{roles['master_tip']}"]
+                e_e = series[f"port:{roles['slave_tip']}"]
+                w = rho if rho is not None else 1.0
+                ax.plot(series["time"], w * e_h, lw=1.6,
+                        label=(f"human side, {'rho x ' if rho is not None else ''}"
+                               f"into {roles['master_tip']}"))
+                ax.plot(series["time"], e_e, lw=1.6,
+                        label=f"environment side, into {roles['slave_tip']}")
+                ax.plot(series["time"], w * e_h + e_e, lw=1.2, color="black", ls="--",
+                        label="sum")
+                ax.legend(loc="best")
+            ax.set(title="Energy inflow into the teleoperator"
+                         + (f" (rho = {fmt(rho)}, {source})" if rho is not None
+                            else " (human side unscaled: rho unknown)"),
+                   ylabel="cumulative energy [J]")
+            ax = axes[1]
+            if supply_known:
+                s_c = np.asarray(df[f"{controller}.s_c"], dtype=float)
+                kappa = np.asarray(df[f"{controller}.kappa_c"], dtype=float)
+                S = np.concatenate([[0.0], np.cumsum(s_c[:-1] * np.diff(t))])
+                period = _controller_period(df, controller)
+                gap = float(np.max((S + kappa - kappa[0])[::period]))
+                ax.plot(t, S, lw=1.6, label="summed supply S(t) = sum s_c dt")
+                ax.plot(t, kappa[0] - kappa, lw=1.4, ls="--",
+                        label=f"kappa_c(0) - kappa_c(t), kappa_c(0) = {fmt(kappa[0])} J")
+                ax.set_title("Controller: summed supply vs storage spent (S <= kappa_c(0) - "
+                             f"kappa_c);\nmax of S + kappa_c - kappa_c(0) at its samples "
+                             f"(every {period} recorded) = {fmt(gap)} J")
+                ax.legend(loc="best")
+            ax.set(xlabel="time [s]", ylabel="energy [J]")
+            figures.append(("Energy inflow", _png(fig)))
+    return figures
+
+
+def figures(audit: dict, df, run: dict, parameters: dict | None = None) -> list[tuple[str, str]]:
+    """(title, base64 PNG) of every figure of the HTML report, in order."""
+    if df is None or len(df) < 2:
+        return []
+    series = _series(audit, df, run)
+    if len(series.get("time", ())) < 2:
+        return []
+    base_step = float((run.get("time") or {}).get("step") or 0.0)
+    out = []
+    if audit.get("ports"):
+        out.append(("Energy per port over time", _fig_ports(series, audit, run)))
+    if audit.get("bonds"):
+        out.append(("Bond residuals", _fig_bonds(audit)))
+    for name, group in audit.get("groups", {}).items():
+        if f"group:{name}" in series:
+            out.append((f"Group {name}: supply vs -initial storage",
+                        _fig_group(name, group, series, base_step)))
+    for block, kind in (run.get("block_types") or {}).items():
+        if kind == CONTROLLER_TYPE:
+            out += [(f"{title} ({block})", png) for title, png in
+                    _teleop_figures(block, audit, df, run, series, parameters)]
+    return out
+
+
+# ============================================================================ HTML
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, Helvetica, Arial, sans-serif;
+       font-size: 16px; line-height: 1.4; color: #1a1a1a; margin: 24px auto; max-width: 1140px;
+       padding: 0 16px; }
+h1 { font-size: 26px; margin-bottom: 4px; }
+h2 { font-size: 20px; margin-top: 32px; border-bottom: 1px solid #ccc; }
+.banner { background: #c62828; color: #fff; font-weight: bold; font-size: 18px;
+          padding: 12px 16px; border-radius: 4px; margin: 12px 0; white-space: pre-wrap; }
+.status-ok { color: #1b5e20; font-weight: bold; }
+.status-bad { color: #b71c1c; font-weight: bold; }
+table { border-collapse: collapse; margin: 8px 0 12px 0; font-size: 15px; }
+th, td { border: 1px solid #bbb; padding: 4px 10px; text-align: left; }
+th { background: #eee; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+td.pass { background: #c8e6c9; color: #1b5e20; font-weight: bold; }
+td.fail { background: #ffcdd2; color: #b71c1c; font-weight: bold; }
+p.note { color: #444; }
+figure { margin: 16px 0 28px 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-weight: bold; margin-bottom: 6px; }
+pre { background: #f5f5f5; padding: 10px; overflow-x: auto; font-size: 14px; }
+ul.facts { padding-left: 20px; }
+"""
+
+
+def _html_table(header: list, rows: list) -> str:
+    out = ["<table>", "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>"]
+    for row in rows:
+        cells = []
+        for cell in row:
+            if cell in ("PASS", "FAIL"):
+                cls = "pass" if cell == "PASS" else "fail"
+            else:
+                cls = "num" if _is_number(cell) else ""
+            cells.append(f'<td class="{cls}">{html.escape(cell)}</td>' if cls
+                         else f"<td>{html.escape(cell)}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def html_report(audit: dict, df, run: dict, parameters: dict | None = None) -> str:
+    """The content of ``report.html``: one file, figures inline, no external reference."""
+    name = html.escape(_diagram_name(run))
+    status = run.get("status", "ok")
+    parts = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+             f"<title>Energy report: {name}</title>", f"<style>{_CSS}</style>", "</head>",
+             "<body>", f"<h1>Energy report: {name}</h1>"]
+    if _incomplete(run):
+        parts.append(f'<div class="banner">run incomplete: '
+                     f"{html.escape(run.get('error') or _incomplete(run))}</div>")
+    parts.append(f'<p>Status: <span class="{"status-ok" if status == "ok" else "status-bad"}">'
+                 f"{html.escape(status)}</span></p>")
+    parts.append('<ul class="facts">' + "".join(f"<li>{html.escape(f)}</li>"
+                                                for f in _run_facts(run)) + "</ul>")
+    tables = _tables(audit)
+    for key, title, note, empty in _SECTIONS:
+        header, rows = tables[key]
+        parts += [f"<h2>{html.escape(title)}</h2>", f'<p class="note">{html.escape(note)}</p>']
+        parts.append(_html_table(header, rows) if rows
+                     else f"<p>{html.escape(empty.replace('`', ''))}</p>")
+    parts.append("<h2>Figures</h2>")
+    shown = figures(audit, df, run, parameters)
+    if not shown:
+        parts.append("<p>No figures: fewer than two samples were recorded.</p>")
+    for title, png in shown:
+        parts.append(f"<figure><figcaption>{html.escape(title)}</figcaption>"
+                     f'<img alt="{html.escape(title)}" src="data:image/png;base64,{png}">'
+                     "</figure>")
+    parts += ["<h2>Summary</h2>", f"<pre>{html.escape(summary_text(audit, run))}</pre>",
+              "</body>", "</html>", ""]
+    return "\n".join(parts)
+
+
+# ============================================================================ files
+
+def write_reports(directory: Path, audit: dict, df, run: dict,
+                  parameters: dict | None = None) -> list[Path]:
+    """Write ``report.md`` and ``report.html`` into ``directory``, each atomically.
+
+    Parameters
+    ----------
+    directory : Path
+        Created if needed.
+    audit : dict
+        :func:`cosim.energy.audit.audit` of the run (with ``"series"``; without,
+        the series are recomputed from ``df`` and ``run["audit_spec"]``).
+    df : pandas.DataFrame
+        The recorded time series (``time`` [s] first).
+    run : dict
+        The content of ``run.json`` (:meth:`cosim.result.Result.run_info`).
+    parameters : dict, optional
+        ``{"rho": ...}``: the power scaling for the force and inflow panels of a
+        Lee & Li controller; without it they are plotted unscaled (the force
+        panel takes rho from a group weight on the master's tip port if there is one).
+
+    Returns
+    -------
+    list of Path
+        ``[report.md, report.html]``.
+    """
+    directory = Path(directory)
+    md = markdown_report(audit, run)
+    page = html_report(audit, df, run, parameters)   # both made before either is written
+    paths = [directory / "report.md", directory / "report.html"]
+    for path, text in zip(paths, (md, page)):
+        with atomic_path(path) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+    return paths
