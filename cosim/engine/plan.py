@@ -17,6 +17,8 @@ Arrays owned by the plan (each block gets views):
 from __future__ import annotations
 
 import math
+import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +30,14 @@ from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebrai
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import CosimError, DiagramError, Problem, ProblemCollector, choices, did_you_mean
+
+
+#: Above this many bytes of recording the plan warns (COSIM_RECORD_LIMIT_BYTES overrides).
+RECORD_LIMIT_BYTES = 2 * 2 ** 30
+
+
+class RecordingSizeWarning(UserWarning):
+    """The recording of a run would take a lot of memory."""
 
 
 @dataclass
@@ -336,6 +346,19 @@ class Plan:
         self.record_index = np.union1d(self.record_index,
                                        np.array(meter + energy, dtype=np.intp)).astype(np.intp)
         self.record_columns = [columns[i] for i in self.record_index]
+        self._check_record_size()
+
+    def _check_record_size(self) -> None:
+        """Warn, with the figure and the fix, when the recording would be very large."""
+        rows = self.n_steps // self.record_every + 1
+        size = rows * self.record_index.size * 8
+        limit = float(os.environ.get("COSIM_RECORD_LIMIT_BYTES", RECORD_LIMIT_BYTES))
+        if size > limit:
+            every = math.ceil(size / limit) * self.record_every
+            warnings.warn(RecordingSizeWarning(
+                f"recording {self.record_index.size} signals x {rows} samples takes "
+                f"{size / 2 ** 20:,.0f} MiB of memory; record fewer signals or decimate with "
+                f"record: {{every: {every}}} (the energy audit needs every = 1)"), stacklevel=3)
 
     # ----------------------------------------------------------------- memory
     def _allocate(self, layout: Layout) -> None:

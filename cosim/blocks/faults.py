@@ -1,0 +1,89 @@
+"""Scheduled sensor faults, for experiments: dropout, stuck value, spike, offset step.
+
+A ``Faults`` block sits in a signal path (after a sensor, before the
+controller) and passes its input through except while a fault is active:
+
+* ``dropout``  from t0 to t1 the output is ``value`` (default 0: a dead sensor);
+* ``stuck``    from t0 to t1 the output keeps the last input sampled before t0;
+* ``spike``    from t0 to t1 (one sample if ``to`` is omitted) ``value`` is added;
+* ``offset``   from t0 to t1 (open-ended if ``to`` is omitted) ``value`` is added.
+
+A jump of a delay is a timed event on a DelayLine's ``delay`` parameter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim.block import Block, BlockConfigError
+from cosim.blocks.registry import register_block
+from cosim.ports import Parameter, Signal
+
+KINDS = {"dropout": 0.0, "stuck": 1.0, "spike": 2.0, "offset": 3.0}
+
+
+@register_block
+class Faults(Block):
+    """Pass-through with scheduled faults on ``channels`` signals."""
+
+    discrete_time = True
+    parameters = (
+        Parameter("channels", 1, kind="int", tunable=False),
+        Parameter("faults", (), kind="any", tunable=False,
+                  description="[{kind: dropout|stuck|spike|offset, from: s, to: s, "
+                              "value: number or list}, ...]"),
+    )
+    inputs = (Signal("u", size="channels", default=None),)
+    outputs = (Signal("y", size="channels", feedthrough=True),)
+
+    def configure(self) -> None:
+        n = self.params["channels"]
+        rows = []
+        for i, fault in enumerate(self.params["faults"] or ()):
+            try:
+                kind = KINDS[fault["kind"]]
+                t0 = float(fault["from"])
+                default_end = {"offset": math.inf, "spike": t0 + 0.5 * self.step}
+                t1 = float(fault.get("to", default_end.get(fault["kind"], t0)))
+                value = np.broadcast_to(np.asarray(fault.get("value", 0.0), dtype=float),
+                                        (n,))
+            except (KeyError, TypeError, ValueError, AttributeError):
+                raise BlockConfigError(
+                    f"fault {i} must be {{kind: {'|'.join(KINDS)}, from: s, to: s, value: "
+                    f"number or {n} numbers}}, got {fault!r}", "faults") from None
+            if t1 < t0:
+                raise BlockConfigError(f"fault {i} ends before it starts", "faults")
+            rows.append(np.concatenate([[kind, t0, t1], value]))
+        self.table = np.array(rows).reshape(-1, 3 + n)
+
+    def num_states(self) -> int:
+        return self.params["channels"]  # the value a stuck fault holds
+
+    def parameter_vector(self) -> np.ndarray:
+        return np.concatenate([[len(self.table)], self.table.ravel()])
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        n = u.shape[0]
+        y[:] = u
+        for i in range(int(p[0])):
+            row = p[1 + i * (3 + n):1 + (i + 1) * (3 + n)]
+            if not row[1] <= t < row[2]:
+                continue
+            if row[0] == 0.0:      # dropout
+                y[:] = row[3:]
+            elif row[0] == 1.0:    # stuck
+                y[:] = x
+            else:                  # spike, offset
+                y[:] = y + row[3:]
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        n = u.shape[0]
+        for i in range(int(p[0])):
+            row = p[1 + i * (3 + n):1 + (i + 1) * (3 + n)]
+            if row[0] == 1.0 and row[1] <= t < row[2]:
+                return  # stuck: keep holding
+        x[:] = u        # remember the last input, for a stuck fault to come
