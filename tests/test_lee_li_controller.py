@@ -24,6 +24,7 @@ import pytest
 from ruamel.yaml import YAML
 
 import cosim
+from cosim.teleop import flywheel
 from cosim import kinematics
 from cosim.teleop.controller import N_TANK, LeeLiController, control_law
 from cosim.teleop.pvfc import normalised_field
@@ -364,7 +365,8 @@ def test_controller_never_supplies_more_than_it_stored(theorem_runs, case):
     # and sample by sample: storage falls by at least the energy supplied
     assert np.all(np.diff(kappa[samples]) + s[samples][:-1] * H * RATIO <= 1e-9)
     for tank in ("E_locked", "E_shape", "E_coordination"):
-        assert r[f"controller.{tank}"].min() >= -1e-15, tank     # never overdrawn
+        # never overdrawn beyond the round-off the ledger grants (cosim.teleop.flywheel)
+        assert r[f"controller.{tank}"].min() >= -flywheel.ROUND_OFF_J, tank
     # the plants' own integrals of the controller torques (FMU states): the sampled
     # controller's books and the continuous plants differ only by the ZOH residual
     physical = RHO * np.asarray(r["master.E_actuator"]) + np.asarray(r["slave.E_actuator"])

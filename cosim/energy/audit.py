@@ -11,7 +11,7 @@ over [t_k, t_k+1] a block holds its input and its output moves, so
   power (an FMU can), exact minus sampled;
 * bonds: the residual = energy received - energy sent = E_a + E_b, the energy
   the sampled coupling created (> 0) or destroyed (< 0), also as a fraction of
-  the energy that went through;
+  the energy that went through (both ways: the integral of |power|);
 * blocks: energy in - change of storage - dissipation = balance residual;
 * groups: the weighted supply through the boundary ports against minus the
   initial storage at every sample (energetic passivity (3); controller
@@ -80,13 +80,15 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
     for bond in spec.bonds:
         a, b = (ports[p] for p in bond.ports)
         sent = max(-a["energy_J"], -b["energy_J"])
-        through = max(abs(a["energy_J"]), abs(b["energy_J"]))
+        # Energy through the bond in either direction: the integral of |power|.
+        through = max(float(np.abs(np.diff(series[f"port:{p}"])).sum()) for p in bond.ports)
         residual = a["energy_J"] + b["energy_J"]
         exact = [p["exact_energy_J"] if p["exact_energy_J"] is not None else p["energy_J"]
                  for p in (a, b)]
         has_exact = any(p["exact_energy_J"] is not None for p in (a, b))
         bonds[bond.name] = {
             "ports": bond.ports, "through_J": through, "sent_J": sent,
+            "net_J": max(abs(a["energy_J"]), abs(b["energy_J"])),
             "residual_J": residual,
             "residual_fraction": residual / through if through > 0 else 0.0,
             "exact_residual_J": sum(exact) if has_exact else None,

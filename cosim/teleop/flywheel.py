@@ -50,10 +50,19 @@ def g(x: float, f_o: float) -> float:
     return 1.0 / f_o
 
 
+#: Overdrafts below this [J] are round-off, not demand: granted, and charged.
+ROUND_OFF_J = 1e-12
+
+
 def fund(wanted: float, supply: float, available: float) -> float:
     """The share c <= wanted of an action supplying ``supply`` [J] that ``available`` [J]
-    can pay for (an action that returns energy, supply <= 0, is always allowed)."""
-    if supply <= 0.0 or wanted * supply <= available:
+    can pay for (an action that returns energy, supply <= 0, is always allowed).
+
+    A request that overdraws by round-off only is granted in full (the ledger then
+    goes below zero by as much, and keeps the account exact), so an empty ledger at
+    rest does not switch its action off for noise.
+    """
+    if supply <= 0.0 or wanted * supply <= available + ROUND_OFF_J:
         return wanted
     return max(available, 0.0) / supply
 
