@@ -57,7 +57,6 @@ connections:
 events:
   - {at: 0.5, block: d, parameter: delay, value: 0.1}
 """).run()
-    t = r.times
     for at, lag in ((0.3, 2), (0.7, 10)):
         k = int(round(at / 0.01))
         assert r["d.y"][k] == r["src.y"][k - lag]
