@@ -1,4 +1,4 @@
-"""The ``cosim`` command: run, validate, info, audit, report.
+"""The ``cosim`` command: run, validate, info, audit, report, sweep.
 
 Exit codes: 0 success; 1 the run failed or was interrupted (what was recorded
 is kept), or a passivity check of the audit failed; 2 the diagram, the run
@@ -102,6 +102,28 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from cosim.sweep import parse_grid, parse_ranges, run_sweep
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.experiment).stem}-{stamp}"
+    _prepare_out(out, args.force)
+    frame = run_sweep(args.experiment, parse_grid(args.grid), parse_ranges(args.range),
+                      random=args.random, seed=args.seed, scheduler=args.scheduler,
+                      workers=args.workers, out=out, keep_series=args.keep_series,
+                      timeout_s=args.timeout, progress=not args.quiet,
+                      overrides=_overrides(args.set), validate=args.validate)
+    bad = frame[frame["status"] != "ok"]
+    print(f"{len(frame)} points: {len(frame) - len(bad)} ok, {len(bad)} not"
+          f"{' (interrupted)' if frame.attrs.get('interrupted') else ''}, "
+          f"{frame.attrs.get('wall_time_s', float('nan')):.1f} s wall")
+    for row in bad.head(10).itertuples(index=False):
+        print(f"  point {row.point}: {str(row.status).splitlines()[0]}", file=sys.stderr)
+    if len(bad) > 10:
+        print(f"  ... and {len(bad) - 10} more (see sweep.parquet)", file=sys.stderr)
+    print(f"wrote {out}/sweep.parquet, sweep.html")
+    return 0 if bad.empty else 1
+
+
 def cmd_info(args) -> int:
     from cosim.info import describe
     print(describe(args.target))
@@ -141,6 +163,37 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("diagram")
     val.add_argument("--set", action="append", metavar="PATH=VALUE")
     val.set_defaults(func=cmd_validate)
+
+    swp = sub.add_parser("sweep", help="run a parameter sweep of an experiment on Dask "
+                                       "distributed (sweep.parquet, sweep.html)")
+    swp.add_argument("experiment", help="YAML experiment (its sweep: section gives the "
+                                        "axes unless --grid/--range do)")
+    swp.add_argument("--grid", action="append", metavar="PATH=V1,V2,...",
+                     help="an axis and its values (YAML), e.g. "
+                          "blocks.controller.parameters.eta=0.6,1.0,1.5; full factorial")
+    swp.add_argument("--range", action="append", metavar="PATH=LO:HI",
+                     help="an axis drawn uniformly from [LO, HI] (with --random)")
+    swp.add_argument("--random", type=int, metavar="N", help="draw N points instead of the grid")
+    swp.add_argument("--seed", type=int, help="sweep seed: random draws and run seeds (0)")
+    swp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                     help="a fixed override of every point, e.g. time.stop=2")
+    swp.add_argument("--scheduler", metavar="ADDRESS|FILE",
+                     help="tcp://host:port or scheduler file of a running Dask scheduler "
+                          "(default: an embedded cluster)")
+    swp.add_argument("--workers", type=int,
+                     help="processes of the embedded cluster (2); with --scheduler, workers "
+                          "to wait for (1)")
+    swp.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")
+    swp.add_argument("--force", action="store_true", help="allow writing into a non-empty --out")
+    swp.add_argument("--keep-series", action="store_true",
+                     help="also write each run's time series to DIR/series/run_<i>.parquet")
+    swp.add_argument("--timeout", type=float, metavar="SECONDS",
+                     help="wall-clock limit of each run (status 'timeout: ...')")
+    swp.add_argument("--validate", choices=["all", "first"], default="all",
+                     help="plan every point on the client before running (default), or "
+                          "only the first")
+    swp.add_argument("--quiet", action="store_true", help="no progress bar")
+    swp.set_defaults(func=cmd_sweep)
 
     info = sub.add_parser("info", help="ports and parameters of an FMU, block type or diagram")
     info.add_argument("target", help="an .fmu file, a source-FMU directory, a block type "

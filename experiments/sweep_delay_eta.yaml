@@ -2,10 +2,10 @@
 # teleoperator in static contact (contact_delay_35ms.yaml: the delay is switched on
 # at 3.5 s by its one event, events[0] after the includes). Run it with
 #   cosim sweep experiments/sweep_delay_eta.yaml
-# Each point is one 10 s run (about 2 s wall); the 12 points take about 15 s on
-# the 2 worker processes of the embedded cluster. sweep.html shows, over
-# delay x eta, both passivity margins, the bond residuals, the largest
-# coordination error and when each flywheel runs dry.
+# Each point is one 10 s run (about 3 s wall, two at a time on the 2 worker
+# processes of the embedded cluster): the 12 points take 20-25 s on 2 cores.
+# sweep.html shows, over delay x eta, both passivity margins, the bond residuals,
+# the largest coordination error and when each flywheel runs dry.
 include: contact_delay_35ms.yaml
 description: static contact, force-sensing delay x inertia scaling eta
 sweep:

@@ -129,6 +129,18 @@ AUDIT = {
     "properties": {"groups": {"type": "object", "additionalProperties": GROUP}},
 }
 
+SWEEP = {
+    "type": "object", "additionalProperties": False,
+    "properties": {
+        "description": {"type": "string"},
+        "grid": {"type": "object", "additionalProperties": {"type": "array", "minItems": 1}},
+        "ranges": {"type": "object", "additionalProperties": {
+            "type": "array", "items": _number, "minItems": 2, "maxItems": 2}},
+        "random": {"type": "integer", "minimum": 1},
+        "seed": {"type": "integer", "minimum": 0},
+    },
+}
+
 DIAGRAM = {
     "type": "object",
     "additionalProperties": False,
@@ -150,6 +162,7 @@ DIAGRAM = {
         "record": RECORD,
         "events": {"type": "array", "items": EVENT},
         "audit": AUDIT,
+        "sweep": SWEEP,
     },
 }
 

@@ -1,0 +1,341 @@
+"""Run a parameter sweep on Dask distributed: one row per point, never a crashed sweep.
+
+:func:`run_sweep` reads the experiment once, builds and checks every point on
+the client (every mistake is a located :class:`~cosim.errors.DiagramError`
+before anything runs), ships each point as a self-contained task (the FMUs as
+bytes, sent once per worker), runs the tasks one per worker process at a time
+(FMUs are not thread-safe) and collects the rows as they finish.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import sys
+import time
+import uuid
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from cosim.errors import CosimError
+from cosim.result import atomic_path
+from cosim.sweep.experiment import build_tasks, read_experiment
+from cosim.sweep.points import Point, make_points
+from cosim.sweep.worker import abort_running, run_point
+
+#: Status of a point that had not finished when the sweep was interrupted.
+INTERRUPTED = "interrupted"
+
+#: Seconds to wait for the first worker of an external scheduler.
+WORKER_WAIT_S = 120.0
+
+#: Leading columns of every sweep table (the swept paths come after ``point``).
+FIXED = ("seed", "status", "wall_time_s")
+
+
+class SweepError(CosimError):
+    """A sweep cannot start: no distributed package, no workers, bad options."""
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise SweepError("sweeps need Dask distributed: pip install 'dask[distributed]'") \
+            from None
+    return distributed
+
+
+def _connect(scheduler: str | None, workers: int | None):
+    """(client, cluster or None): an embedded LocalCluster, or a running scheduler."""
+    distributed = _distributed()
+    if scheduler is None:
+        cluster = distributed.LocalCluster(
+            n_workers=workers or 2, threads_per_worker=1, processes=True,
+            dashboard_address=None, silence_logs=logging.ERROR,
+            preload=["cosim.sweep.worker"])   # its dask_setup: Ctrl-C is the client's
+        try:
+            return distributed.Client(cluster), cluster
+        except BaseException:
+            cluster.close()
+            raise
+    if os.path.isfile(scheduler):
+        client = distributed.Client(scheduler_file=scheduler)
+    else:
+        client = distributed.Client(scheduler)
+    try:
+        client.wait_for_workers(workers or 1, timeout=WORKER_WAIT_S)
+    except BaseException as exc:
+        client.close()
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        raise SweepError(f"no worker joined the scheduler {scheduler} within "
+                         f"{WORKER_WAIT_S:g} s ({type(exc).__name__}: {exc})",) from None
+    return client, None
+
+
+def _cell(value: Any) -> Any:
+    """A swept value as a table cell: scalars as they are, collections as JSON text."""
+    if isinstance(value, (list, tuple, dict)):
+        return json.dumps(value)
+    return value
+
+
+def _column(values: list) -> pd.Series:
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    flags = all(isinstance(v, bool) for v in values)
+    if numeric or flags:
+        return pd.Series(values)
+    return pd.Series([v if isinstance(v, str) else json.dumps(v) for v in values])
+
+
+def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, dict]
+                  ) -> pd.DataFrame:
+    """The sweep table: one row per point, in point order.
+
+    Columns: ``point``, one per swept path, ``seed``, ``status``,
+    ``wall_time_s``, then the headline figures in the order first met.
+    A point without an outcome is ``"interrupted"``.
+    """
+    figures: list[str] = []
+    for p in points:
+        for key in (outcomes.get(p.index) or {}):
+            if key not in figures and key not in ("index", "series") + FIXED:
+                figures.append(key)
+    order = ([k for k in figures if k.startswith("passed:")]
+             + [k for k in figures if k.startswith("margin_J:")]
+             + [k for k in figures if k.startswith("residual_J:")])
+    order += [k for k in figures if k not in order]
+    data: dict[str, Any] = {"point": pd.Series([p.index for p in points], dtype="int64")}
+    for axis in axes:
+        data[axis] = _column([_cell(p.values[axis]) for p in points])
+    data["seed"] = pd.Series([p.seed for p in points], dtype="int64")
+    got = [outcomes.get(p.index) for p in points]
+    data["status"] = pd.Series([str(o["status"]) if o else INTERRUPTED for o in got])
+    data["wall_time_s"] = pd.Series([o.get("wall_time_s", math.nan) if o else math.nan
+                                     for o in got], dtype="float64")
+    for key in order:
+        cells = [o.get(key) if o else None for o in got]
+        if key.startswith("passed:"):
+            data[key] = pd.Series(cells, dtype="boolean")
+        else:
+            data[key] = pd.Series([math.nan if c is None else float(c) for c in cells],
+                                  dtype="float64")
+    return pd.DataFrame(data)
+
+
+def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
+              ranges: Mapping[str, tuple] | None = None, random: int | None = None,
+              seed: int | None = None, scheduler: str | None = None,
+              workers: int | None = None, out: str | Path | None = None,
+              keep_series: bool = False, timeout_s: float | None = None,
+              progress: bool = True, overrides: Mapping[str, Any] | None = None,
+              validate: str = "all") -> pd.DataFrame:
+    """Run a parameter sweep of an experiment on Dask distributed.
+
+    Parameters
+    ----------
+    experiment : str or Path
+        The experiment (diagram) YAML; its optional ``sweep:`` section gives the
+        axes, ``random`` and ``seed`` not passed here.
+    grid : mapping, optional
+        Override path -> list of values (``{"blocks.controller.parameters.eta":
+        [0.6, 1.0]}``); a full factorial grid unless ``random``. With ``grid``
+        or ``ranges`` given, the section's axes are ignored.
+    ranges : mapping, optional
+        Override path -> (lo, hi), drawn uniformly; random mode only.
+    random : int, optional
+        Draw this many points (see :func:`cosim.sweep.points.make_points`).
+    seed : int, optional
+        Sweep seed (default: the section's, else 0): the random draws and each
+        point's ``seed`` column.
+    scheduler : str, optional
+        ``"tcp://host:port"`` or a scheduler file of a running Dask scheduler;
+        default: an embedded ``LocalCluster`` of ``workers`` processes.
+    workers : int, optional
+        Worker processes of the embedded cluster (default 2); with
+        ``scheduler``, how many workers to wait for before starting (default 1).
+    out : str or Path, optional
+        Write ``sweep.parquet``, ``sweep.html``, ``sweep.json`` (and with
+        ``keep_series`` ``series/run_<point>.parquet``) there, atomically.
+    keep_series : bool
+        Keep each run's time series (needs ``out``).
+    timeout_s : float, optional
+        Wall-clock limit of each run's loop, enforced on the worker; the point's
+        status becomes ``"timeout: ..."`` and the worker goes on.
+    progress : bool
+        A progress bar of the runs done, when stderr is a terminal.
+    overrides : mapping, optional
+        Fixed overrides of every point (``{"time.stop": 2.0}``); swept values win.
+    validate : {"all", "first"}
+        Plan every point on the client before running (FMUs loaded, every
+        check ``cosim validate`` makes), or only the first.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per point, in point order: ``point``, the swept values (one
+        column per path), ``seed``, ``status`` ("ok" or the failure text,
+        "interrupted" for points not finished after Ctrl-C), ``wall_time_s``
+        and the headline figures (``passed:<group>.<check>``,
+        ``margin_J:<group>.<check>``, ``residual_J:<bond>``, ``qE_max_deg``,
+        ``locked_empty_s``, ``shape_empty_s``; NaN where a run did not finish).
+        ``df.attrs`` holds ``experiment``, ``interrupted`` and ``wall_time_s``.
+
+    Raises
+    ------
+    DiagramError
+        With every problem of every point, before anything runs.
+    SweepError
+        Without Dask distributed, or when no worker joins ``scheduler``.
+    """
+    t0 = time.perf_counter()
+    if keep_series and out is None:
+        raise SweepError("keep_series writes DIR/series/run_<i>.parquet: give out=DIR too")
+    if timeout_s is not None and not timeout_s > 0:
+        raise SweepError(f"timeout_s must be > 0, got {timeout_s}")
+    exp = read_experiment(experiment)
+    section = exp.sweep
+    if grid or ranges:
+        grid, ranges = dict(grid or {}), dict(ranges or {})
+    else:
+        grid, ranges = dict(section.get("grid", {})), dict(section.get("ranges", {}))
+    random = random if random is not None else section.get("random")
+    seed = seed if seed is not None else (section.get("seed") or 0)
+    points = make_points(grid, ranges, random, seed)
+    axes = list(grid) + list(ranges)
+    tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series, validate)
+    out = Path(out) if out is not None else None
+    client, cluster = _connect(scheduler, workers)
+    try:
+        n_workers = len(client.nthreads())
+        outcomes, interrupted = run_tasks(client, tasks, blobs, out, progress)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    frame = results_frame(points, axes, outcomes)
+    wall = time.perf_counter() - t0
+    frame.attrs = {"experiment": str(exp.path), "interrupted": interrupted,
+                   "wall_time_s": wall}
+    if out is not None:
+        info = {"experiment": str(exp.path), "grid": {k: list(v) for k, v in grid.items()},
+                "ranges": {k: list(v) for k, v in ranges.items()}, "random": random,
+                "seed": seed, "overrides": dict(overrides or {}), "axes": axes,
+                "points": len(points), "scheduler": scheduler or "embedded LocalCluster",
+                "workers": n_workers, "timeout_s": timeout_s, "interrupted": interrupted,
+                "status_counts": {str(k): int(v) for k, v in
+                                  frame["status"].map(_status_kind).value_counts().items()},
+                "wall_time_s": wall}
+        write_results(out, frame, axes, info)
+    return frame
+
+
+def _status_kind(status: str) -> str:
+    if status in ("ok", INTERRUPTED):
+        return status
+    return "timeout" if status.startswith("timeout") else "failed"
+
+
+def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
+              progress: bool = False) -> tuple[dict, bool]:
+    """Run built tasks (:func:`cosim.sweep.experiment.build_tasks`) on a Dask client.
+
+    Each file is scattered once; each task is submitted with only the files it
+    names. Outcomes are gathered as they finish (series written to
+    ``out/series/run_<i>.parquet`` at once). Ctrl-C cancels what has not
+    finished and returns what has.
+
+    Returns
+    -------
+    outcomes : dict
+        Point index -> the dict :func:`cosim.sweep.worker.run_point` returned
+        (without ``series``).
+    interrupted : bool
+        True if Ctrl-C stopped the collection.
+    """
+    distributed = _distributed()
+    outcomes: dict[int, dict] = {}
+    token = uuid.uuid4().hex[:10]
+    # Every file to every worker once (a worker joining later fetches it from a peer).
+    scattered = client.scatter({f"cosim-sweep-file-{sha}": b.data for sha, b in blobs.items()},
+                               hash=False, broadcast=True) if blobs else {}
+    by_sha = {sha: scattered[f"cosim-sweep-file-{sha}"] for sha in blobs}
+    futures = []
+    index = {}
+    for task in tasks:
+        task.sweep = token
+        needed = {sha: by_sha[sha] for _where, sha, _name in task.files}
+        key = f"cosim-sweep-{token}-{task.index}"
+        futures.append(client.submit(run_point, task, needed, key=key, pure=False, retries=0,
+                                     priority=len(tasks) - task.index))   # in point order
+        index[key] = task.index
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=len(futures), unit="run", desc="sweep", file=sys.stderr,
+                   leave=True, mininterval=0.25)
+    try:
+        for future in distributed.as_completed(futures):
+            i = index[future.key]
+            outcomes[i] = _outcome(future, i)
+            series = outcomes[i].pop("series", None)
+            if series is not None and out is not None:
+                with atomic_path(out / "series" / f"run_{i}.parquet") as tmp:
+                    series.to_parquet(tmp, index=False)
+            future.release()
+            if bar is not None:
+                bar.update(1)
+                failed = sum(o["status"] != "ok" for o in outcomes.values())
+                if failed:
+                    bar.set_postfix_str(f"{failed} failed", refresh=False)
+    except KeyboardInterrupt:
+        _abort(client, [f for f in futures if not f.done()], token)
+        return outcomes, True
+    finally:
+        if bar is not None:
+            bar.close()
+    return outcomes, False
+
+
+def _abort(client, futures: list, token: str) -> None:
+    """Cancel what has not finished and stop the runs in progress on every worker."""
+    try:
+        client.cancel(futures)
+        client.run(abort_running, token, on_error="ignore")
+    except Exception:  # noqa: BLE001, S110 - a worker gone meanwhile: nothing left to stop
+        pass
+
+
+def _outcome(future, index: int) -> dict:
+    """The row a future brought back, or one saying why it brought none."""
+    try:
+        return future.result()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a worker died (KilledWorker), a key lost
+        text = str(exc) or "no message"
+        return {"index": index, "status": f"worker error: {type(exc).__name__}: {text}",
+                "wall_time_s": math.nan}
+
+
+def write_results(out: Path, frame: pd.DataFrame, axes: list[str], info: dict) -> list[Path]:
+    """Write ``sweep.parquet``, ``sweep.html`` and ``sweep.json`` into ``out``, each atomically."""
+    from cosim.sweep.report import sweep_html
+    out = Path(out)
+    page = sweep_html(frame, axes, info)
+    paths = [out / "sweep.parquet", out / "sweep.html", out / "sweep.json"]
+    table = frame.copy()
+    table.attrs = {}
+    with atomic_path(paths[0]) as tmp:
+        table.to_parquet(tmp, index=False)
+    with atomic_path(paths[1]) as tmp:
+        tmp.write_text(page, encoding="utf-8")
+    with atomic_path(paths[2]) as tmp:
+        tmp.write_text(json.dumps(info, indent=2, default=str) + "\n")
+    return paths

@@ -1,0 +1,360 @@
+"""The worker side of a sweep: run one point from a self-contained task, return its row.
+
+A :class:`Task` holds the resolved document of one point; the files it names
+(``.fmu`` archives, file parameters) arrive as bytes, keyed by their sha256.
+:func:`run_point` writes each file once per worker process into a private
+temporary directory (``<tmp>/cosim-sweep-*/<sha256>/<name>``; a later task
+naming the same content reuses it), points the document at it, rebuilds the
+:class:`~cosim.diagram.model.Diagram`, runs it and returns the row: status,
+wall time and the audit's headline figures. It never raises: an FMU error, a
+NaN, a timeout or any Python exception becomes the row's ``status``.
+
+**Timeout and Ctrl-C.** Dask runs a task in a worker *thread*, where
+``SIGALRM`` cannot reach, and the loop cannot be edited to poll a deadline.
+Each run is therefore guarded by a watcher thread that raises an exception in
+the simulating thread with ``PyThreadState_SetAsyncExc``: :class:`RunTimeout`
+once ``timeout_s`` has passed, or :class:`RunAborted` when the client, after
+Ctrl-C, calls :func:`abort_running` on every worker. Both are
+``BaseException`` subclasses, so no ``except Exception`` in the loop or in a
+block swallows them. The exception arrives at the next Python bytecode; the
+loop is Python calling into blocks and FMUs once per block and step, so the
+run stops within one FMU call; the plan is then closed (FMU instances freed)
+and the worker takes the next point. The exception is re-sent every
+:data:`RESEND_S` seconds until seen (a bare ``except:`` somewhere could
+swallow one) and withdrawn when the run ends in time. Limitation: a single
+FMU call that never returns (an FMU stuck in C) cannot be interrupted this
+way: that worker stays busy (with the embedded cluster, closing it at the end
+kills the process; an external worker must be restarted).
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import math
+import os
+import shutil
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Block type whose headline figures (qE_max_deg, locked/shape_empty_s) rows carry.
+CONTROLLER_TYPE = "LeeLiController"
+
+#: A flywheel counts as empty below this energy [J].
+EMPTY_J = 1e-3
+
+#: Seconds between two attempts to interrupt a run past its deadline.
+RESEND_S = 1.0
+
+
+@dataclass
+class Task:
+    """Everything a worker needs to run one point, with no file system shared.
+
+    Attributes
+    ----------
+    index : int
+        The point's index.
+    doc : LocatedDoc
+        The resolved document (includes, uses, overrides applied; no ``sweep:``).
+    source : str or None
+        The experiment file on the client (for the record only).
+    overrides : dict
+        The overrides of the point (fixed ones and the swept values).
+    files : list of (yaml path, sha256, file name)
+        Where in ``doc`` to write the path of each shipped file.
+    timeout_s : float or None
+        Wall-clock limit of the run.
+    keep_series : bool
+        Return the recorded time series too.
+    sweep : str or None
+        Identifier of the sweep (set by the client), for :func:`abort_running`.
+    """
+
+    index: int
+    doc: object
+    source: str | None
+    overrides: dict
+    files: list = field(default_factory=list)
+    timeout_s: float | None = None
+    keep_series: bool = False
+    sweep: str | None = None
+
+
+class RunTimeout(BaseException):
+    """Raised asynchronously in the simulating thread when its deadline passes."""
+
+
+class RunAborted(BaseException):
+    """Raised asynchronously in the simulating thread when the sweep is interrupted."""
+
+
+# ============================================================================ setup
+
+def dask_setup(worker) -> None:
+    """Dask preload hook of the embedded cluster's workers: leave Ctrl-C to the client.
+
+    A terminal's Ctrl-C reaches every process of its process group, the worker
+    processes of the embedded LocalCluster too; ignoring it there lets the
+    client stop the runs (:func:`abort_running`) and close the cluster itself,
+    so the rows finished are kept and no worker prints a traceback.
+    """
+    import signal
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# ============================================================================ files
+
+_DIR: Path | None = None
+_WRITTEN: dict[str, Path] = {}
+_LOCK = threading.Lock()
+
+
+def _worker_dir() -> Path:
+    global _DIR
+    if _DIR is None or not _DIR.is_dir():
+        _DIR = Path(tempfile.mkdtemp(prefix="cosim-sweep-"))
+        atexit.register(shutil.rmtree, _DIR, True)
+    return _DIR
+
+
+def materialize(sha: str, name: str, data: bytes) -> Path:
+    """The path of a file with content ``data`` in this process's directory, written once."""
+    with _LOCK:
+        path = _WRITTEN.get(sha)
+        if path is not None and path.is_file():
+            return path
+        target = _worker_dir() / sha / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".{name}.{os.getpid()}.tmp")
+        tmp.write_bytes(data)
+        os.replace(tmp, target)
+        _WRITTEN[sha] = target
+        return target
+
+
+def _set(data, path: tuple, value) -> None:
+    for key in path[:-1]:
+        data = data[key]
+    data[path[-1]] = value
+
+
+# ============================================================================ guard
+
+class _Guard:
+    """Interrupts the thread that made it: at its deadline, or when aborted.
+
+    A watcher thread raises the chosen exception (RunTimeout, RunAborted) in
+    the guarded thread with ``PyThreadState_SetAsyncExc``, again every
+    RESEND_S seconds until :meth:`stop`, which withdraws one not yet seen. All
+    of it under one lock, so nothing is sent once the guard is stopped.
+    """
+
+    def __init__(self, seconds: float | None, sweep: str | None = None):
+        self.thread = threading.get_ident()
+        self.sweep = sweep
+        self.cond = threading.Condition()
+        self.done = False
+        self.reason = None
+        self.sent = False
+        self.deadline = None if seconds is None else time.monotonic() + float(seconds)
+        threading.Thread(target=self._watch, daemon=True, name="cosim-sweep-guard").start()
+
+    def _send(self, exc) -> None:
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(
+            ctypes.c_ulong(self.thread), ctypes.py_object(exc) if exc is not None else None)
+
+    def _watch(self) -> None:
+        with self.cond:
+            while not self.done:
+                if self.reason is None:
+                    left = None if self.deadline is None else self.deadline - time.monotonic()
+                    if left is not None and left <= 0:
+                        self.reason = RunTimeout
+                    else:
+                        self.cond.wait(left)
+                else:
+                    self._send(self.reason)
+                    self.sent = True
+                    self.cond.wait(RESEND_S)
+
+    def abort(self) -> None:
+        """Interrupt the run now (RunAborted) unless it is over."""
+        with self.cond:
+            if self.reason is None and not self.done:
+                self.reason = RunAborted
+            self.cond.notify_all()
+
+    def stop(self) -> None:
+        """No interruption from now on; a pending one is withdrawn."""
+        with self.cond:
+            self.done = True
+            if self.sent:
+                self._send(None)
+            self.cond.notify_all()
+        _ACTIVE.pop(self.thread, None)
+
+
+#: thread ident -> the guard of the run in that thread (stopped when run_point returns).
+_ACTIVE: dict[int, _Guard] = {}
+
+#: Sweeps interrupted by their client (see abort_running).
+_ABORTED: set = set()
+
+
+def _stop_guard() -> None:
+    """Stop the guard of this thread, if one is still running."""
+    while True:
+        try:
+            guard = _ACTIVE.get(threading.get_ident())
+            if guard is not None:
+                guard.stop()
+            return
+        except (RunTimeout, RunAborted):
+            continue
+
+
+def abort_running(sweep: str) -> int:
+    """Interrupt every run of sweep ``sweep`` in this process; how many there were.
+
+    The client calls it on every worker (``client.run``) after Ctrl-C, so that
+    the runs being computed stop within one FMU call and the workers are free.
+    """
+    _ABORTED.add(sweep)     # a task of it starting from now on stops at once
+    guards = [g for g in list(_ACTIVE.values()) if g.sweep == sweep]
+    for guard in guards:
+        guard.abort()
+    return len(guards)
+
+
+def call_guarded(fn, seconds: float | None = None, sweep: str | None = None):
+    """``(reason, value)``: run ``fn()`` in this thread under a :class:`_Guard`.
+
+    ``reason`` is None when ``fn`` returned (``value`` is what it returned),
+    else the exception class that stopped it (RunTimeout after ``seconds``,
+    RunAborted after :func:`abort_running`) and ``value`` is None.
+    """
+    guard = _ACTIVE[threading.get_ident()] = _Guard(seconds, sweep)
+    if sweep is not None and sweep in _ABORTED:
+        guard.abort()
+    reason, value, started = None, None, False
+    while True:
+        try:
+            if not started:
+                started = True
+                value = fn()
+            guard.stop()
+            return reason, value
+        except (RunTimeout, RunAborted) as exc:
+            reason, value = type(exc), None
+
+
+# ============================================================================ one point
+
+def run_point(task: Task, blobs: dict) -> dict:
+    """Run one point; never raises.
+
+    Parameters
+    ----------
+    task : Task
+    blobs : dict
+        sha256 -> bytes of every file the task names.
+
+    Returns
+    -------
+    dict
+        ``index``, ``status`` ("ok" or the failure text), ``wall_time_s`` (the
+        worker's time for the point: plan, run, audit), the headline figures
+        (see :func:`headline`), and ``series`` (a DataFrame, or None).
+    """
+    t0 = time.perf_counter()
+    out: dict = {"index": task.index, "status": "ok", "series": None}
+    try:
+        try:
+            out.update(_run(task, blobs, out))
+        except RunTimeout:
+            out["status"] = f"timeout: no result within {task.timeout_s:g} s wall"
+        except RunAborted:
+            out["status"] = "interrupted"
+        except Exception as exc:  # noqa: BLE001 - a failure is a row, never a crashed sweep
+            out["status"] = f"{type(exc).__name__}: {exc}"
+    except BaseException as exc:  # noqa: BLE001 - a late interruption, a SystemExit
+        out["status"] = f"{type(exc).__name__}: {exc}"
+    _stop_guard()
+    out["wall_time_s"] = time.perf_counter() - t0
+    return out
+
+
+def _run(task: Task, blobs: dict, out: dict) -> dict:
+    from cosim.diagram.model import Diagram
+    from cosim.engine.loop import run_plan
+
+    doc = task.doc
+    for where, sha, name in task.files:
+        _set(doc.data, tuple(where), str(materialize(sha, name, blobs[sha])))
+    diagram = Diagram(doc, Path(task.source) if task.source else None, dict(task.overrides))
+    plan = diagram.plan()
+    try:
+        reason, result = call_guarded(lambda: run_plan(plan), task.timeout_s, task.sweep)
+    finally:
+        plan.close()
+    if reason is not None:
+        raise reason
+    figures: dict = {}
+    if result.status != "ok":
+        figures["status"] = f"{result.status}: {result.error}" if result.error else result.status
+    else:
+        figures.update(headline(result))
+    if task.keep_series:
+        figures["series"] = result.df
+    return figures
+
+
+def headline(result) -> dict:
+    """The headline figures of a finished run.
+
+    ``passed:<group>.<check>`` and ``margin_J:<group>.<check>`` for every
+    group check, ``residual_J:<bond>`` for every bond, and for a
+    ``LeeLiController`` block: ``qE_max_deg`` (max |qE| over both joints [deg]),
+    ``locked_empty_s`` and ``shape_empty_s`` (the first time E_locked, E_shape
+    fall below 1e-3 J; NaN if never). With several controllers these three are
+    suffixed ``:<block>``. The audit ones are missing if the run was recorded
+    with ``record.every`` > 1; the controller ones are NaN for signals not
+    recorded.
+    """
+    row: dict = {}
+    try:
+        audit = result.audit()
+    except ValueError:
+        audit = None
+    if audit is not None:
+        for group, g in audit["groups"].items():
+            for check, c in g["checks"].items():
+                row[f"passed:{group}.{check}"] = bool(c["passed"])
+                row[f"margin_J:{group}.{check}"] = float(c["margin_J"])
+        for bond, b in audit["bonds"].items():
+            row[f"residual_J:{bond}"] = float(b["residual_J"])
+    controllers = [name for name, kind in result.block_types.items() if kind == CONTROLLER_TYPE]
+    columns = set(result.columns)
+    for name in controllers:
+        suffix = f":{name}" if len(controllers) > 1 else ""
+        qe = [c for c in result.columns if c == f"{name}.qE" or c.startswith(f"{name}.qE[")]
+        row[f"qE_max_deg{suffix}"] = (
+            float(np.degrees(max(np.max(np.abs(result[c])) for c in qe)))
+            if qe and result.data.shape[0] else math.nan)
+        for key, signal in (("locked_empty_s", "E_locked"), ("shape_empty_s", "E_shape")):
+            column = f"{name}.{signal}"
+            row[f"{key}{suffix}"] = (_first_below(result.times, result[column], EMPTY_J)
+                                     if column in columns else math.nan)
+    return row
+
+
+def _first_below(times: np.ndarray, values: np.ndarray, level: float) -> float:
+    below = np.flatnonzero(values < level)
+    return float(times[below[0]]) if below.size else math.nan
