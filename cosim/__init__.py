@@ -14,8 +14,16 @@ from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # cosim.sweep(...) imports Dask only when a sweep is asked for.
+    if name == "sweep":
+        import importlib
+        return importlib.import_module("cosim.sweep")
+    raise AttributeError(f"module 'cosim' has no attribute {name!r}")
+
 __all__ = [
     "Block", "BlockConfigError", "CosimError", "Diagram", "DiagramError", "FmuError",
     "PORT_KINDS", "Parameter", "PowerPort", "PowerPortDecl", "Signal", "SimulationError",
-    "load", "loads", "register_block",
+    "load", "loads", "register_block", "sweep",
 ]

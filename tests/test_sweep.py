@@ -265,3 +265,21 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
         frame["status"].tolist()
     assert "sweep interrupted" in (tmp_path / "sweep.html").read_text()
     assert np.isnan(frame["residual_J:plant_coupling"][2])
+
+
+def test_cosim_sweep_is_callable_and_returns_the_rows(tmp_path):
+    import pandas as pd
+
+    import cosim
+    diagram = tmp_path / "d.yaml"
+    diagram.write_text("""
+time: {start: 0, stop: 0.2, step: 0.01}
+blocks:
+  src: {type: Constant, parameters: {value: 1.0}}
+  acc: {type: Integrator}
+connections:
+  - {from: src.y, to: acc.u}
+""")
+    frame = cosim.sweep(diagram, grid={"blocks.src.parameters.value": [1.0, 2.0]}, workers=1,
+                        progress=False)
+    assert isinstance(frame, pd.DataFrame) and list(frame["status"]) == ["ok", "ok"]
