@@ -138,3 +138,20 @@ events:
     assert "fmi2DoStep returned Error" in message
     assert "is -nan at t = 0.30" in message.lower()   # the FMU's own log line
     assert r.data.shape[0] == 30 and np.all(np.isfinite(r.data))
+
+
+def test_a_percent_sign_in_what_the_fmu_logs_stays_a_character(msd_path):
+    """The FMU echoes a wrong GUID in its log; printf directives in it must not be read."""
+    import dataclasses
+
+    from fmpy import extract
+
+    from cosim.fmu.description import read_interface
+    from cosim.fmu.fmi2 import Fmi2CoSimulation
+    from cosim.fmu.log import FmiCallError
+
+    path = resolve_fmu(msd_path)
+    iface = dataclasses.replace(read_interface(path), guid="{%s%s%s%n-not-the-guid}")
+    with pytest.raises(FmiCallError, match="fmi2Instantiate") as caught:
+        Fmi2CoSimulation(iface, extract(str(path)), "plant")
+    assert "%s%s%s%n-not-the-guid" in str(caught.value)

@@ -20,8 +20,18 @@ void cosim_emit(const cosim_instance *inst, cosim_status status,
                 const char *category, const char *message)
 {
     fmi2CallbackLogger logger = (fmi2CallbackLogger)inst->logger;
+    /* The FMI 2 logger reads its message as a printf format: double every '%' of the
+       finished text (an importer's GUID or instance name may hold one), so that a
+       formatting logger prints it as it is and a naive one still sees the text. */
+    char escaped[2 * 1024 + 1];
+    size_t j = 0;
+    for (size_t i = 0; message[i] && j + 2 < sizeof escaped; i++) {
+        if (message[i] == '%') escaped[j++] = '%';
+        escaped[j++] = message[i];
+    }
+    escaped[j] = '\0';
     if (logger) logger((fmi2ComponentEnvironment)inst->env, inst->name, (fmi2Status)status,
-                       category, message);
+                       category, escaped);
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *func)
