@@ -88,7 +88,6 @@ class LTI(Block):
         eye = np.eye(k)
         self.A, self.B = np.kron(eye, sys.A), np.kron(eye, sys.B)
         self.C, self.D = np.kron(eye, sys.C), np.kron(eye, sys.D)
-        self.discrete = sys
         self._m, self._q = sys.ninputs * k, sys.noutputs * k
 
     def declared_inputs(self):

@@ -79,9 +79,9 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
     order = [plan.slots[i] for g in plan.groups for i in g]
     # A group of k mutually dependent blocks settles after k output passes.
     output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
-    # Under Gauss-Seidel a base-rate block publishes outputs right after its update;
-    # if none of them depends on the inputs, the output pass need not recompute them.
     # Output pass: a block gathers its inputs there only if an output needs them now.
+    # Under Gauss-Seidel a base-rate block publishes its outputs right after its
+    # update, so unless one depends directly on an input it is not recomputed.
     first_pass = [(sl, sl.ratio, sl.src.size > 0 and sl.feedthrough,
                    jacobi or sl.ratio > 1 or sl.feedthrough) for sl in output_order]
     output_pass = [e for e in first_pass if e[2] or e[3]]

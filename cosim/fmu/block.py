@@ -317,7 +317,3 @@ class FmuBlock(Block):
         if self._unzip_dir:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             self._unzip_dir = None
-
-    @property
-    def log(self):
-        return self.instance.log if self.instance else None

@@ -65,7 +65,6 @@ class FmuInterface:
     feedthrough : dict
         Output name -> tuple of input names it depends on directly.
     n_states, n_event_indicators : int
-    can_handle_variable_step : bool
     """
 
     path: Path
@@ -79,8 +78,6 @@ class FmuInterface:
     feedthrough: dict = field(default_factory=dict)
     n_states: int = 0
     n_event_indicators: int = 0
-    can_handle_variable_step: bool = True
-    raw: object = None
 
     def variable(self, name: str) -> FmuVariable | None:
         for v in self.inputs + self.outputs + self.parameters:
@@ -134,18 +131,12 @@ def read_interface(path: str | Path) -> FmuInterface:
         ids["ModelExchange"] = md.modelExchange.modelIdentifier
     iface = FmuInterface(path, md.fmiVersion, md.guid, md.modelName, ids,
                          n_states=len(md.derivatives),
-                         n_event_indicators=md.numberOfEventIndicators or 0, raw=md)
-    if md.coSimulation is not None:
-        iface.can_handle_variable_step = bool(
-            getattr(md.coSimulation, "canHandleVariableCommunicationStepSize", True)
-            or md.fmiVersion.startswith("3"))
-    skipped = []
+                         n_event_indicators=md.numberOfEventIndicators or 0)
     for v in md.modelVariables:
         if v.causality not in ("input", "output", "parameter"):
             continue
         var = _variable(v)
-        if var is None:
-            skipped.append(v.name)
+        if var is None:  # String and Binary variables do not travel as float64 signals
             continue
         {"input": iface.inputs, "output": iface.outputs,
          "parameter": iface.parameters}[v.causality].append(var)
