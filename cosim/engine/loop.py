@@ -28,7 +28,8 @@ import time as _time
 
 import numpy as np
 
-from cosim.engine.observers import PowerMeter, Recorder
+from cosim.engine.observers import Recorder, make_observers
+from cosim.engine.passes import plan_passes
 from cosim.engine.plan import Plan
 from cosim.errors import SimulationError
 from cosim.result import Result
@@ -65,33 +66,16 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
     times = plan.times.tolist()  # Python floats: cheaper than numpy scalars in the loop
     steps = [b - a for a, b in zip(times, times[1:])]
     n_steps = plan.n_steps
-    jacobi = plan.algorithm == "jacobi"
-    ny = plan.layout.n_outputs
-    recorder = Recorder(plan.record_index, ny, n_steps, plan.record_every)
-    observers = [recorder]
-    store = recorder
-    if plan.record_every > 1 and plan.meter_index.size:
-        store = Recorder(plan.meter_index, ny, n_steps, 1)  # the meter needs every step
-        observers.append(store)
-    meter = PowerMeter(plan.layout.ports, store, plan.base_step)
+    recorder, store, meter = make_observers(plan)
+    observers = [recorder] if store is recorder else [recorder, store]
     see_outputs = [o.sample_outputs for o in observers]
     see_inputs = [o.sample_inputs for o in observers]
-    order = [plan.slots[i] for g in plan.groups for i in g]
-    # A group of k mutually dependent blocks settles after k output passes.
-    output_order = [plan.slots[i] for g in plan.groups for _ in range(len(g)) for i in g]
-    # Output pass: a block gathers its inputs there only if an output needs them now.
-    # Under Gauss-Seidel a base-rate block publishes its outputs right after its
-    # update, so unless one depends directly on an input it is not recomputed.
-    first_pass = [(sl, sl.ratio, sl.src.size > 0 and sl.feedthrough,
-                   jacobi or sl.ratio > 1 or sl.feedthrough) for sl in output_order]
-    output_pass = [e for e in first_pass if e[2] or e[3]]
-    # Gauss-Seidel: a continuous-time block re-gathers just before its update.
-    regathers = [not jacobi and not sl.block.discrete_time for sl in order]
-    # Every other block samples its inputs once all outputs of t_n are known.
-    sampling_pass = [(sl, sl.ratio) for sl, again in zip(order, regathers)
-                     if sl.src.size and not again]
-    update_pass = [(sl, sl.ratio, again and sl.src.size > 0, not jacobi and sl.ratio == 1)
-                   for sl, again in zip(order, regathers)]
+    passes = plan_passes(plan)
+    slots = plan.slots
+    first_pass = [(slots[i], ratio, g, c) for i, ratio, g, c in passes.first]
+    output_pass = [(slots[i], ratio, g, c) for i, ratio, g, c in passes.output]
+    sampling_pass = [(slots[i], ratio) for i, ratio in passes.sampling]
+    update_pass = [(slots[i], ratio, g, r) for i, ratio, g, r in passes.update]
     events = list(plan.events)
     next_event = events[0].step if events else -1
     status, error = "ok", None

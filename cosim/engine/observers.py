@@ -173,3 +173,17 @@ class PowerMeter:
         products = held * (moving[:-1] + moving[1:])
         self.energy += self._sum @ products.sum(axis=0)
         self.done = last
+
+
+def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
+    """The run's recorder, the recorder the meter reads, and the power meter.
+
+    The meter needs every base step; when the recording is decimated it gets a
+    recorder of its own over the port signals.
+    """
+    ny = plan.layout.n_outputs
+    recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every)
+    store = recorder
+    if plan.record_every > 1 and plan.meter_index.size:
+        store = Recorder(plan.meter_index, ny, plan.n_steps, 1)
+    return recorder, store, PowerMeter(plan.layout.ports, store, plan.base_step)
