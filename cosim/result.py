@@ -64,6 +64,15 @@ class Result:
         Base steps completed.
     port_energy : dict
         ``"block.port"`` -> sampled energy into the block through that port [J].
+    engine : {"python", "compiled"}
+        Which loop ran.
+    engine_note : str
+        Why the Python loop ran, or where the compiled loop's machine code came from.
+    compile_time : float
+        Seconds spent compiling or loading the compiled loop, apart from ``wall_time``.
+    block_seconds : dict or None
+        With ``profile``: seconds spent in each block's calls, and ``"(loop)"`` for
+        recording and the loop itself.
     """
 
     def __init__(self, plan, recorder, meter, status, error, wall_time, steps):
@@ -92,6 +101,17 @@ class Result:
         self.audit_spec = plan.audit_spec
         self._df = None
         self._audit = None
+        self.set_engine("python", "", 0.0)
+        self.block_seconds = None
+
+    def set_engine(self, engine: str, note: str, compile_time: float) -> None:
+        """Record which loop produced this result (see :mod:`cosim.engine.engines`)."""
+        self.engine, self.engine_note, self.compile_time = engine, note, compile_time
+
+    @property
+    def engine_summary(self) -> str:
+        """``"compiled loop (compiled now, 1.20 s)"`` or ``"python loop (reason)"``."""
+        return f"{self.engine} loop" + (f" ({self.engine_note})" if self.engine_note else "")
 
     @property
     def ok(self) -> bool:
@@ -145,6 +165,9 @@ class Result:
             "steps": self.steps,
             "samples": int(self.data.shape[0]),
             "wall_time_s": self.wall_time,
+            "engine": self.engine,
+            "engine_note": self.engine_note,
+            "compile_time_s": self.compile_time,
             "port_energy_J": self.port_energy,
             "bonds": {name: ports for name, ports in self.bonds},
             "record_every": self.record_every,

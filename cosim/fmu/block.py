@@ -224,8 +224,38 @@ class FmuBlock(Block):
                        if ch.kind == "Real" or ch.names & self.live_outputs]
         # Inputs nobody drives keep their start values: set once, not every step.
         self._inputs_change = bool(self.live_inputs)
+        self._y = y
         if self.fmi_type == "CoSimulation" and not self._inputs_change:
             self.update = self._step_only
+
+    # ----------------------------------------------------------------- for the compiled loop
+    @property
+    def bound_inputs(self) -> np.ndarray:
+        """The plan's view of this block's inputs (after ``bind``)."""
+        return self._u
+
+    @property
+    def bound_outputs(self) -> np.ndarray:
+        return self._y
+
+    @property
+    def input_channels(self) -> list[_Channel]:
+        """Values written into the FMU, one channel per FMI type, in call order."""
+        return [ch for _, ch in self._writes]
+
+    @property
+    def output_channels(self) -> list[_Channel]:
+        """Values read from the FMU (Integer and Boolean ones only if used)."""
+        return [ch for _, ch in self._reads]
+
+    @property
+    def inputs_change(self) -> bool:
+        """Whether a connection or an event drives an input (else set once)."""
+        return self._inputs_change
+
+    @property
+    def model_exchange(self) -> bool:
+        return self.fmi_type == "ModelExchange"
 
     def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
         inst = self.instance

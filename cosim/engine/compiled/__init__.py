@@ -1,0 +1,181 @@
+"""The compiled loop: the whole plan lowered to one numba nopython function.
+
+:func:`prepare` generates the loop for a plan (or raises
+:class:`NotCompilable` naming the block that prevents it) and compiles it,
+or loads its machine code from the cache; :func:`run_compiled` runs it. The
+loop runs in chunks: it returns to Python for each timed event, at every
+check of the recording for NaN/Inf, and at the end, exactly where the Python
+loop does the same things, so both loops give bit-identical results.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import numba
+import numpy as np
+
+from cosim.engine.compiled.cache import load_loop
+from cosim.engine.compiled.codegen import CHECK_EVERY, NotCompilable, generate
+from cosim.engine.compiled.fmi_calls import FUNCTIONS
+from cosim.engine.observers import make_observers
+from cosim.errors import SimulationError
+from cosim.result import Result
+
+__all__ = ["CompiledLoop", "NotCompilable", "prepare", "run_compiled"]
+
+
+class CompiledLoop:
+    """A plan's compiled loop, ready to run once.
+
+    Attributes
+    ----------
+    compile_time : float
+        Seconds spent generating, compiling or loading the loop from the cache.
+    cached : bool
+        Whether the machine code came from the cache.
+    profile : ndarray or None
+        With profiling, the time spent in each slot's calls, then in the whole loop [ns].
+    """
+
+    def __init__(self, plan, profile: bool = False):
+        t0 = _time.perf_counter()
+        self.plan = plan
+        self.recorder, self.store, self.meter = make_observers(plan)
+        self.recorders = [self.recorder] if self.store is self.recorder \
+            else [self.recorder, self.store]
+        loop = generate(plan, self.recorders, profile)
+        self.profile = loop.args.get("prof")
+        self.rows = np.zeros(2, dtype=np.int64)
+        self.cursor = np.zeros(5, dtype=np.int64)
+        self.times = np.ascontiguousarray(plan.times)
+        self.extra = [loop.args[name] for name in loop.arg_names[10:]]
+        module = load_loop(loop.source, loop.key, loop.globals)
+        self.function = module.run_chunk
+        hits = self.function.stats.cache_hits.copy() if hasattr(self.function, "stats") \
+            else None
+        types = [numba.typeof(v) for v in self._args(0, 0, 0)]
+        self.function.compile(tuple(types))
+        self.cached = bool(hits is not None and
+                           sum(self.function.stats.cache_hits.values()) > sum(hits.values()))
+        self.compile_time = _time.perf_counter() - t0
+
+    def _args(self, n: int, n_end: int, checked: int) -> list:
+        plan = self.plan
+        return [np.int64(n), np.int64(n_end), np.int64(plan.n_steps), np.int64(checked),
+                self.times, plan.s, plan.x, plan.p, self.rows, self.cursor, *self.extra]
+
+    def chunk(self, n: int, n_end: int, checked: int) -> int:
+        """Run steps from ``n`` until ``n_end``, a check of the recording, or the end."""
+        code = self.function(*self._args(n, n_end, checked))
+        self.recorder.rows = int(self.rows[0])
+        if self.store is not self.recorder:
+            self.store.rows = int(self.rows[1])
+        return code
+
+
+def prepare(plan, profile: bool = False) -> CompiledLoop:
+    """Generate and compile (or load) the loop for ``plan``.
+
+    ``profile`` times every block's calls (see :func:`codegen.generate`).
+
+    Raises
+    ------
+    NotCompilable
+        If a block cannot run in the compiled loop; the message names it.
+    """
+    return CompiledLoop(plan, profile)
+
+
+def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
+    """Run ``plan`` with its compiled ``loop``; the same contract as ``run_plan``."""
+    from cosim.engine.loop import ProgressBar, _apply_event, _check_finite, _NonFinite
+    recorder, store, meter = loop.recorder, loop.store, loop.meter
+    times, cursor = plan.times, loop.cursor
+    n_steps = plan.n_steps
+    events = list(plan.events)
+    status, error = "ok", None
+    n = checked = 0
+    current = None
+    wall0 = _time.perf_counter()
+    bar = ProgressBar(plan, wall0) if progress else None
+    try:
+        for current in plan.slots:  # FMUs leave initialization mode here
+            current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
+        current = None
+        while True:
+            while events and events[0].step == n:
+                event = events.pop(0)
+                current = plan.slots[event.slot]
+                _apply_event(plan, event)
+                current.output(times[n], current.u, current.x, current.p, current.y)
+            current = None
+            n_end = events[0].step if events else n_steps + 1
+            cursor[0] = -1
+            code = loop.chunk(n, n_end, checked)
+            n = int(cursor[4])
+            if code == 1:
+                raise _FmiFailure()
+            if code == 2:
+                break
+            if recorder.rows - checked >= CHECK_EVERY:
+                _check_finite(plan, recorder, checked)
+                checked = recorder.rows
+                meter.consume(store.rows)
+                if bar is not None:
+                    bar.show(times[n - 1])
+        _check_finite(plan, recorder, checked)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        error = SimulationError("interrupted by the user (Ctrl-C)", _running(plan, cursor,
+                                current), float(times[_at(cursor, n)]), _at(cursor, n))
+    except _NonFinite as bad:
+        status, error = "failed", bad.error
+        recorder.truncate(bad.row)
+        store.truncate(bad.step_row if store is not recorder else bad.row)
+    except _FmiFailure:
+        status = "failed"
+        block = plan.slots[int(cursor[0])].block
+        from cosim.fmu.log import FmiCallError
+        exc = FmiCallError(FUNCTIONS[int(cursor[2])], int(cursor[3]), block.instance.log)
+        at = int(cursor[1])
+        error = SimulationError(f"{type(exc).__name__}: {exc}", block.name, float(times[at]),
+                                at)
+        error.__cause__ = exc
+    except Exception as exc:  # a kernel raised: stop cleanly, say where
+        status = "failed"
+        at = _at(cursor, n)
+        error = SimulationError(f"{type(exc).__name__}: {exc}",
+                                _running(plan, cursor, current), float(times[at]), at)
+        error.__cause__ = exc
+    meter.consume(store.rows)
+    if bar is not None:
+        bar.close(times[min(n, n_steps)])
+    wall = _time.perf_counter() - wall0
+    result = Result(plan, recorder, meter, status, error, wall, min(n, n_steps))
+    if loop.profile is not None:
+        result.block_seconds = _time_shares(plan, loop.profile)
+    return result
+
+
+def _time_shares(plan, profile: np.ndarray) -> dict[str, float]:
+    """Seconds in each block's calls and, as ``(loop)``, in the rest of the loop."""
+    shares = {slot.block.name: float(profile[i]) * 1e-9 for i, slot in enumerate(plan.slots)}
+    shares["(loop)"] = max(float(profile[-1]) * 1e-9 - sum(shares.values()), 0.0)
+    return shares
+
+
+class _FmiFailure(Exception):
+    """The compiled loop reported a failed FMI call (details in the cursor)."""
+
+
+def _running(plan, cursor, current) -> str | None:
+    """The block that was running: the one an event was applied to, or the loop's."""
+    if current is not None:
+        return current.block.name
+    k = int(cursor[0])
+    return plan.slots[k].block.name if k >= 0 else None
+
+
+def _at(cursor, n: int) -> int:
+    return int(cursor[1]) if int(cursor[0]) >= 0 else n

@@ -1,0 +1,218 @@
+"""Lowering a plan to the source of one compiled fixed-step loop.
+
+The generated function runs base steps from ``n`` until an event is due, the
+recording reaches its next check (every ``CHECK_EVERY`` rows, as the Python
+loop checks) or the run ends, following the same passes as the Python loop
+(:mod:`cosim.engine.passes`) with every block call written out in order.
+Block rates, gains, offsets and flags are literals of the source; everything
+that changes from one process to the next (array and library addresses,
+instance handles) is an argument. It returns
+
+``0`` the chunk is done (``cursor[4]`` holds the next step);
+``1`` an FMI call failed (``cursor`` holds slot, step, function, status);
+``2`` the last sample at the stop time is recorded.
+
+``cursor[0]`` and ``cursor[1]`` always hold the running block and the step
+whose time it computes, so any fault can be located.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.engine.compiled.fmi_calls import FmuLowering
+from cosim.engine.compiled.native import NativeLowering
+from cosim.engine.passes import plan_passes
+from cosim.kernel import is_kernel
+
+#: Recorded rows between two checks for NaN/Inf (the Python loop's figure).
+CHECK_EVERY = 1024
+
+
+class NotCompilable(Exception):
+    """The plan has a block the compiled loop cannot run; the message says which."""
+
+
+def lower_slot(i: int, slot, plan):
+    """The lowering of one block, or NotCompilable saying why there is none."""
+    from cosim.fmu.block import FmuBlock  # fmpy only when the plan has FMUs
+    block = slot.block
+    if isinstance(block, FmuBlock):
+        if block.model_exchange:
+            raise NotCompilable(f"block '{block.name}' is a model-exchange FMU; the compiled "
+                                "loop drives co-simulation FMUs")
+        return FmuLowering(i, slot, plan.s)
+    for role, fn in (("output", slot.output), ("update", slot.update)):
+        if not is_kernel(fn):
+            raise NotCompilable(
+                f"block '{block.name}' ({block.type_name}): its {role} is plain Python, not "
+                "a cosim kernel (mark numba-compilable step functions with "
+                "@cosim.kernel.kernel)")
+    return NativeLowering(i, slot, plan)
+
+
+@dataclass
+class LoopSource:
+    """The generated loop: its source, arguments and injected globals."""
+
+    source: str
+    arg_names: list[str]
+    args: dict
+    globals: dict
+    key: str
+
+
+class _Writer:
+    def __init__(self):
+        self.lines: list[str] = []
+        self.depth = 0
+
+    def add(self, *lines: str) -> None:
+        self.lines.extend("    " * self.depth + line for line in lines)
+
+    def block(self, header: str, body: list[str]) -> None:
+        if not body:
+            return
+        if header:
+            self.add(header)
+            self.depth += 1
+        self.add(*body)
+        if header:
+            self.depth -= 1
+
+
+def generate(plan, recorders, profile: bool = False) -> LoopSource:
+    """The loop for ``plan`` with the given recorders (the run's, then the meter's).
+
+    With ``profile``, every block's calls (with the gathering of its inputs) are
+    timed into ``prof[slot]`` [ns] and the whole chunk into ``prof[-1]``; the
+    clock costs some 20 ns a reading, so the shares are for comparing blocks.
+
+    Raises
+    ------
+    NotCompilable
+    """
+    lowerings = [lower_slot(i, slot, plan) for i, slot in enumerate(plan.slots)]
+    passes = plan_passes(plan)
+    src, dst, gain, ranges = _gather_tables(plan)
+    args: dict[str, object] = {"src": src, "dst": dst, "gain": gain}
+    for k, rec in enumerate(recorders):
+        take = rec._take
+        args.update({f"rec{k}": rec.data, f"rec{k}_oi": take.out_index,
+                     f"rec{k}_oc": take.out_cols, f"rec{k}_ii": take.in_index,
+                     f"rec{k}_ic": take.in_cols})
+    glob: dict[str, object] = {}
+    if profile:
+        from cosim.engine.compiled.runtime import CLOCK_GETTIME
+        args.update({"clock": CLOCK_GETTIME, "ts": np.zeros(2, dtype=np.int64),
+                     "prof": np.zeros(len(lowerings) + 1)})
+    for low in lowerings:
+        args.update(low.args)
+        if isinstance(low, NativeLowering):
+            glob.update(low.globals)
+    fixed = ["n", "n_end", "n_steps", "checked", "times", "s", "x", "p", "rows", "cursor"]
+    arg_names = fixed + list(args)
+
+    def gather(i: int) -> list[str]:
+        a, b, unit = ranges[i]
+        if a == b:
+            return []
+        rhs = "s[src[q]]" if unit else "s[src[q]] * gain[q]"
+        return [f"for q in range({a}, {b}):", f"    s[dst[q]] = {rhs}"]
+
+    def timed(i: int, lines: list[str]) -> list[str]:
+        if not profile:
+            return lines
+        return ["t_a = now(clock, ts)"] + lines + [f"prof[{i}] += now(clock, ts) - t_a"]
+
+    def every(ratio: int) -> str:
+        return "" if ratio == 1 else f"if n % {ratio} == 0:"
+
+    def record(phase: str) -> list[str]:
+        out = []
+        for k, rec in enumerate(recorders):
+            ix, cols = (f"rec{k}_oi", f"rec{k}_oc") if phase == "o" else \
+                (f"rec{k}_ii", f"rec{k}_ic")
+            body = [f"row = rows[{k}]",
+                    f"for q in range({ix}.size):",
+                    f"    rec{k}[row, {cols}[q]] = s[{ix}[q]]"]
+            if phase == "i":
+                body.append(f"rows[{k}] = row + 1")
+            w = _Writer()
+            w.block(every(rec.every), body)
+            out += w.lines
+        return out
+
+    w = _Writer()
+    w.add("@njit(cache=True, boundscheck=False)",
+          f"def run_chunk({', '.join(arg_names)}):")
+    w.depth = 1
+    w.add("sa = s.ctypes.data", "st = 0", "h = 0.0")
+    if profile:
+        w.add("t_chunk = now(clock, ts)", "t_a = t_chunk")
+    for low in lowerings:
+        if isinstance(low, NativeLowering):
+            w.add(*low.setup())
+    w.add("while n < n_end:")
+    w.depth = 2
+    w.add("t = times[n]", "cursor[1] = n", "cursor[4] = n")
+    for i, ratio, gathers, computes in passes.first:
+        calls = gather(i) if gathers else []
+        if computes:
+            calls += lowerings[i].output("t")
+        else:
+            sub = _Writer()
+            sub.block("if n == 0:", lowerings[i].output("t"))
+            calls += sub.lines
+        body = [f"cursor[0] = {i}"] + timed(i, calls)
+        if not gathers and not computes:  # only the first step computes it
+            w.block("if n == 0:", body)
+        else:
+            w.block(every(ratio), body)
+    for i, ratio in passes.sampling:
+        w.block(every(ratio), [f"cursor[0] = {i}"] + timed(i, gather(i)))
+    w.add("cursor[0] = -1")
+    w.add(*record("o"))
+    w.block("if n == n_steps:", record("i") + ["cursor[4] = n", "return 2"])
+    for i, ratio, gathers, refresh in passes.update:
+        body = []
+        if ratio == 1:
+            body.append("h = times[n + 1] - t")
+        else:
+            body.append(f"h = times[min(n + {ratio}, n_steps)] - t")
+        body.append(f"cursor[0] = {i}")
+        calls = (gather(i) if gathers else []) + lowerings[i].update("t", "h")
+        if refresh:
+            calls += ["cursor[1] = n + 1"] + lowerings[i].output("times[n + 1]") + \
+                ["cursor[1] = n"]
+        w.block(every(ratio), body + timed(i, calls))
+    w.add("cursor[0] = -1")
+    w.add(*record("i"))
+    w.add("n += 1")
+    w.block(f"if rows[0] - checked >= {CHECK_EVERY}:", ["break"])
+    w.depth = 1
+    if profile:
+        w.add(f"prof[{len(lowerings)}] += now(clock, ts) - t_chunk")
+    w.add("cursor[4] = n", "return 0")
+    source = "\n".join([
+        '"""A compiled fixed-step loop generated by cosim for one diagram structure."""',
+        "from numba import njit", "",
+        "from cosim.engine.compiled.runtime import now" if profile else "", "", ""]
+        + w.lines) + "\n"
+    key = "|".join(low.key() for low in lowerings)
+    return LoopSource(source, arg_names, args, glob, key)
+
+
+def _gather_tables(plan):
+    """All connections as three arrays, with each slot's range and whether its gains are 1."""
+    src, dst, gain, ranges = [], [], [], []
+    for slot in plan.slots:
+        a = len(src)
+        src.extend(int(v) for v in slot.src)
+        dst.extend(int(v) for v in slot.dst)
+        gain.extend(float(v) for v in slot.gain)
+        ranges.append((a, len(src), slot.unit_gain))
+    return (np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64),
+            np.array(gain, dtype=np.float64), ranges)

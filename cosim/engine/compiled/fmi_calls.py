@@ -1,0 +1,170 @@
+"""An FMU block lowered to FMI calls inside the compiled loop.
+
+The compiled loop calls the FMU's shared library directly, through ctypes
+function objects passed as *arguments*: numba reads the function address
+from the argument on every call into the loop, so nothing
+process-specific (library addresses, instance handles, array addresses) is
+baked into the cached machine code. Pointer parameters are declared as
+``size_t`` so the loop passes plain addresses (``array.ctypes.data``); on
+every platform numba supports, a pointer and a ``size_t`` are passed alike.
+
+Every status is checked as the Python loop checks it (Discard, Error and
+Fatal stop the run); the loop then returns and the Python side raises the
+same :class:`~cosim.fmu.log.FmiCallError`, located at the same block, time
+and step.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import CFUNCTYPE, c_bool, c_double, c_int, c_size_t
+
+import numpy as np
+
+#: fmi2{Get,Set}{Real,Integer,Boolean}(c, vr*, n, values*)
+FMI2_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t)
+#: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
+FMI2_DO_STEP = CFUNCTYPE(c_int, c_size_t, c_double, c_double, c_int)
+#: fmi3{Get,Set}{Float64,Int32,Boolean}(instance, vr*, nvr, values*, nValues)
+FMI3_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t, c_size_t)
+#: fmi3DoStep(instance, t, h, noSetFMUStatePriorToCurrentPoint, *eventHandlingNeeded,
+#:            *terminateSimulation, *earlyReturn, *lastSuccessfulTime)
+FMI3_DO_STEP = CFUNCTYPE(c_int, c_size_t, c_double, c_double, c_bool, c_size_t, c_size_t,
+                         c_size_t, c_size_t)
+
+_TYPE_NAMES = {2: {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"},
+               3: {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}}
+
+#: Names of the FMI functions the loop can report as failed; the loop reports the index.
+FUNCTIONS = tuple(f"fmi{v}{verb}{t}" for v in (2, 3) for t in _TYPE_NAMES[v].values()
+                  for verb in ("Set", "Get")) + (
+    "fmi2DoStep", "fmi3DoStep", "fmi3DoStep (terminateSimulation)")
+
+
+def function_code(name: str) -> int:
+    """The integer standing for FMI function ``name`` in the loop's report."""
+    return FUNCTIONS.index(name)
+
+
+def _address(function) -> int:
+    return ctypes.cast(function, ctypes.c_void_p).value
+
+
+class FmuLowering:
+    """Code and arguments that drive one co-simulation FMU from the compiled loop.
+
+    Parameters
+    ----------
+    i : int
+        Slot index (names in the generated code carry it).
+    slot : Slot
+        The FMU block's slot, after ``bind``.
+    s : ndarray
+        The plan's signal vector (for offsets).
+    """
+
+    def __init__(self, i: int, slot, s: np.ndarray):
+        block = slot.block
+        self.i = i
+        inst = block.instance
+        self.version = 3 if block.iface.fmi_version.startswith("3") else 2
+        dll = inst.fmu.dll
+        values = FMI3_VALUES if self.version == 3 else FMI2_VALUES
+        prefix = f"fmi{self.version}"
+        names = _TYPE_NAMES[self.version]
+        self.args: dict[str, object] = {f"c{i}": ctypes.cast(inst._c, ctypes.c_void_p).value}
+        self.functions: dict[str, str] = {}
+        for kind in ("Real", "Integer", "Boolean"):
+            for verb in ("Set", "Get"):
+                name = f"{prefix}{verb}{names[kind]}"
+                arg = f"F{i}_{verb.lower()}{kind}"
+                self.args[arg] = values(_address(getattr(dll, name)))
+                self.functions[arg] = name
+        step = FMI3_DO_STEP if self.version == 3 else FMI2_DO_STEP
+        self.args[f"F{i}_doStep"] = step(_address(getattr(dll, f"{prefix}DoStep")))
+        self.functions[f"F{i}_doStep"] = f"{prefix}DoStep"
+        if self.version == 3:  # eventHandlingNeeded, terminateSimulation, earlyReturn
+            self.args[f"B{i}"] = np.zeros(3, dtype=np.bool_)
+            self.args[f"T{i}"] = np.zeros(1)  # lastSuccessfulTime
+        u_at = _offset(block.bound_inputs, s)
+        y_at = _offset(block.bound_outputs, s)
+        self.writes = [self._channel(f"W{i}_{j}", ch, u_at)
+                       for j, ch in enumerate(block.input_channels)]
+        self.reads = [self._channel(f"R{i}_{j}", ch, y_at)
+                      for j, ch in enumerate(block.output_channels)]
+        self.inputs_change = block.inputs_change
+
+    def _channel(self, name: str, ch, at: int) -> tuple:
+        self.args[name + "_vr"] = np.frombuffer(ch.vrs, dtype=np.uint32).copy()
+        if ch.buffer is not None:
+            self.args[name + "_buf"] = ch.buffer
+        return name, ch.kind, ch.n, at + ch.start, ch.buffer is not None
+
+    # ----------------------------------------------------------------- code
+    def _call(self, function: str, *args: str) -> list[str]:
+        i = self.i
+        code = function_code(self.functions[function])
+        return [f"st = {function}(c{i}, {', '.join(args)})",
+                f"if st > 1:",
+                f"    cursor[2] = {code}",
+                f"    cursor[3] = st",
+                f"    return 1"]
+
+    def _values(self, verb: str, channel: tuple) -> list[str]:
+        name, kind, n, at, buffered = channel
+        fn = f"F{self.i}_{verb}{kind}"
+        lines = []
+        if buffered and verb == "set":
+            convert = "s[{a} + q] != 0.0" if kind == "Boolean" and self.version == 3 \
+                else "s[{a} + q]"
+            lines += [f"for q in range({n}):",
+                      f"    {name}_buf[q] = " + convert.format(a=at)]
+        values = f"{name}_buf.ctypes.data" if buffered else f"sa + {8 * at}"
+        extra = (f", {n}",) if self.version == 3 else ()
+        lines += self._call(fn, f"{name}_vr.ctypes.data", str(n), values + "".join(extra))
+        if buffered and verb == "get":
+            lines += [f"for q in range({n}):",
+                      f"    s[{at} + q] = {name}_buf[q]"]
+        return lines
+
+    def output(self, t: str) -> list[str]:
+        """Set the inputs (when something drives them), then read the outputs.
+
+        A co-simulation FMU's outputs are those of its last step: ``t`` is not passed.
+        """
+        lines = []
+        if self.inputs_change:
+            for ch in self.writes:
+                lines += self._values("set", ch)
+        for ch in self.reads:
+            lines += self._values("get", ch)
+        return lines
+
+    def update(self, t: str, h: str) -> list[str]:
+        """Set the inputs, then ``DoStep`` from t over h."""
+        i = self.i
+        lines = []
+        if self.inputs_change:
+            for ch in self.writes:
+                lines += self._values("set", ch)
+        if self.version == 3:
+            lines += self._call(f"F{i}_doStep", t, h, "True", f"B{i}.ctypes.data",
+                                f"B{i}.ctypes.data + 1", f"B{i}.ctypes.data + 2",
+                                f"T{i}.ctypes.data")
+            code = function_code("fmi3DoStep (terminateSimulation)")
+            lines += [f"if B{i}[1]:", f"    cursor[2] = {code}", "    cursor[3] = 3",
+                      "    return 1"]
+        else:
+            lines += self._call(f"F{i}_doStep", t, h, "1")
+        return lines
+
+    def key(self) -> str:
+        """What of this FMU shapes the generated code (not its addresses)."""
+        return f"fmi{self.version}:{self.inputs_change}:{self.writes}:{self.reads}"
+
+
+def _offset(view: np.ndarray, base: np.ndarray) -> int:
+    """Index in ``base`` of the first element of ``view`` (a view into it)."""
+    if view.size == 0:
+        return 0
+    return (view.__array_interface__["data"][0] - base.__array_interface__["data"][0]) // 8
