@@ -43,11 +43,11 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else _default_out(Path(args.diagram))
     _prepare_out(out, args.force)
     result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
-                         progress=not args.quiet)
+                         engine=args.engine, progress=not args.quiet)
     result.save(out, "csv" if args.csv else "parquet")
     print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
           f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
-          f"{len(result.columns)} signals, python loop, {result.algorithm}")
+          f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
     passed = True
     if result.record_every == 1:
         report = _audit_and_report(out, result.audit(), result.df, result.run_info(),
@@ -144,6 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true", help="allow writing into a non-empty --out")
     run.add_argument("--stop-time", type=float, help="override time.stop [s]")
     run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    run.add_argument("--engine", choices=["auto", "compiled", "python"],
+                     help="which loop runs the diagram (default: the diagram's engine:, "
+                     "else auto: compiled when every block can be)")
     run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
     run.add_argument("--no-report", action="store_true",
                      help="write audit.json but not report.md / report.html")

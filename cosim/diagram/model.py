@@ -116,6 +116,11 @@ class Diagram:
         return self.doc.data.get("algorithm", "gauss-seidel")
 
     @property
+    def engine(self) -> str:
+        """``auto`` (default), ``compiled`` or ``python``: see :mod:`cosim.engine.engines`."""
+        return self.doc.data.get("engine", "auto")
+
+    @property
     def blocks(self) -> list[BlockSpec]:
         out = []
         for name, b in self.doc.data["blocks"].items():
@@ -170,16 +175,18 @@ class Diagram:
         from cosim.engine.plan import Plan
         return Plan(self, **options)
 
-    def run(self, stop_time: float | None = None, progress: bool = False, **options):
+    def run(self, stop_time: float | None = None, progress: bool = False,
+            engine: str | None = None, profile: bool = False, **options):
         """Plan and run the diagram; returns a :class:`cosim.result.Result`.
 
         ``progress`` shows a progress bar (simulated time, speed) when stderr is a
-        terminal.
+        terminal. ``engine`` (``auto``, ``compiled``, ``python``) overrides the
+        diagram's ``engine:``; ``profile`` times each block in the compiled loop.
         """
-        from cosim.engine.loop import run_plan
+        from cosim.engine.engines import run_with_engine
         plan = self.plan(stop_time=stop_time, **options)
         try:
-            return run_plan(plan, progress=progress)
+            return run_with_engine(plan, engine or self.engine, progress, profile)
         finally:
             plan.close()
 

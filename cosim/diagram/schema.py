@@ -155,6 +155,7 @@ DIAGRAM = {
             "properties": {"start": _number, "stop": _number, "step": _positive},
         },
         "algorithm": {"enum": ["gauss-seidel", "jacobi"]},
+        "engine": {"enum": ["auto", "compiled", "python"]},
         "blocks": {"type": "object", "minProperties": 1, "additionalProperties": BLOCK,
                    "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}},
         "connections": {"type": "array", "items": CONNECTION},

@@ -1,0 +1,79 @@
+"""Which loop runs a plan: ``engine: auto | compiled | python``.
+
+``auto`` (the default) runs the compiled loop when every block can be
+compiled and says why not otherwise; ``compiled`` insists (an error names the
+block in the way); ``python`` runs the Python loop. Both loops give
+bit-identical results, so the choice changes only the speed.
+"""
+
+from __future__ import annotations
+
+from cosim.errors import DiagramError, Problem
+
+ENGINES = ("auto", "compiled", "python")
+
+
+def run_with_engine(plan, engine: str = "auto", progress: bool = False,
+                    profile: bool = False):
+    """Run ``plan`` on the chosen loop; the Result says which ran and why.
+
+    Parameters
+    ----------
+    plan : Plan
+    engine : {"auto", "compiled", "python"}
+    progress : bool
+    profile : bool
+        Time every block's calls in the compiled loop (``Result.block_seconds``).
+
+    Returns
+    -------
+    Result
+        With ``engine`` (``"compiled"`` or ``"python"``), ``engine_note`` (why
+        the Python loop ran, or how the compiled loop was obtained) and
+        ``compile_time`` [s] (0 for the Python loop).
+
+    Raises
+    ------
+    DiagramError
+        If ``engine`` is unknown, or is ``compiled`` and a block cannot be compiled.
+    """
+    from cosim.engine.loop import run_plan
+    if engine not in ENGINES:
+        raise DiagramError(_problem(plan, f"unknown engine {engine!r}",
+                                    "use auto, compiled or python"))
+    loop, note = None, "asked for" if engine == "python" else ""
+    if engine != "python":
+        loop, note = _compile(plan, engine, profile)
+    if loop is None:
+        result = run_plan(plan, progress=progress)
+        result.set_engine("python", note, 0.0)
+        return result
+    from cosim.engine.compiled import run_compiled
+    result = run_compiled(plan, loop, progress=progress)
+    result.set_engine("compiled", note, loop.compile_time)
+    return result
+
+
+def _compile(plan, engine: str, profile: bool):
+    """(loop, note): the compiled loop, or None and the reason it could not be made."""
+    from numba.core.errors import NumbaError
+
+    from cosim.engine.compiled import NotCompilable, prepare
+    try:
+        loop = prepare(plan, profile)
+    except (NotCompilable, NumbaError) as exc:
+        reason = str(exc) if isinstance(exc, NotCompilable) else \
+            "numba could not compile the loop: " + str(exc).strip().splitlines()[0]
+        if engine == "compiled":
+            raise DiagramError(_problem(plan, f"engine: compiled is not possible: {reason}",
+                                        "use engine: auto to fall back to the Python "
+                                        "loop")) from None
+        return None, reason
+    how = "machine code from the cache" if loop.cached else "compiled now"
+    return loop, f"{how}, {loop.compile_time:.2f} s"
+
+
+def _problem(plan, message: str, suggestion: str) -> Problem:
+    diagram = plan.diagram
+    path = ("engine",) if "engine" in diagram.doc.data else ()
+    return Problem(message, diagram.where(path) if path else None, path, suggestion)
