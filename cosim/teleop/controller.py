@@ -31,11 +31,13 @@ import numpy as np
 from cosim import kinematics
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 from cosim.teleop import flywheel
-from cosim.teleop.decomposition import decompose
-from cosim.teleop.potential import joint_potential
-from cosim.teleop.pvfc import pvfc_torque
+from cosim.teleop.decomposition import decompose_entries, joint_torques, split_forces
+from cosim.teleop.linalg2 import dot, matvec, quad, tmatvec
+from cosim.teleop.potential import joint_potential_entries
+from cosim.teleop.pvfc import field_entries, normalise, pvfc_entries
 
 #: Where each scalar sits in the packed parameter vector (see LeeLiController.parameters).
 NAMES = ("rho", "eta", "Kp_1", "Kp_2", "Kv_1", "Kv_2",
@@ -46,6 +48,15 @@ NAMES = ("rho", "eta", "Kp_1", "Kp_2", "Kv_1", "Kv_2",
          "D_max", "gamma", "delta_v", "epsilon", "alpha_1", "alpha_2", "alpha_o1", "alpha_o2",
          "init_theorem2", "E_L_bound", "period")
 P = {name: i for i, name in enumerate(NAMES)}
+#: The same offsets as module-level integers, for the kernels (numba reads them as constants).
+(P_RHO, P_ETA, P_KP_1, P_KP_2, P_KV_1, P_KV_2,
+ P_M_A, P_M_B, P_M_D, P_M_L1, P_M_L2, P_S_A, P_S_B, P_S_D, P_S_L1, P_S_L2,
+ P_PVFC_ON, P_SIGMA, P_E_V, P_FIELD_RATE, P_FIELD_Q2, P_FIELD_GAIN, P_FIELD_BLEND,
+ P_POT_ON, P_M_CX, P_M_CY, P_M_RA, P_M_RB, P_M_K, P_S_CX, P_S_CY, P_S_RA, P_S_RB, P_S_K,
+ P_FF_ON, P_SCALING_ON, P_PASSIVE_ON, P_EULER, P_M_FL, P_M_FE, P_F_O,
+ P_D_MAX, P_GAMMA, P_DELTA_V, P_EPSILON, P_ALPHA_1, P_ALPHA_2, P_ALPHA_O1, P_ALPHA_O2,
+ P_INIT_THEOREM2, P_E_L_BOUND, P_PERIOD) = range(len(NAMES))
+assert P_PERIOD == P["period"] == len(NAMES) - 1
 
 #: State layout: committed ledger, then the values the current sample leads to.
 #: E_L, E_E, E_P [J]; x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
@@ -57,6 +68,9 @@ L_EL, L_EE, L_EP, L_XL, L_XE, L_STARTED = range(N_TANK)
 OUTPUTS = ("tau_master", "tau_slave", "E_locked", "E_shape", "E_coordination", "kappa_c",
            "kappa_c1", "s_c", "p", "xg_locked", "xg_shape", "c_coordination", "qE", "v_L")
 
+#: dV_L/dt of the guidance field by a central difference over this time [s].
+DT_PROBE = 1e-6
+
 
 def _pair(value, name: str) -> np.ndarray:
     arr = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
@@ -65,104 +79,157 @@ def _pair(value, name: str) -> np.ndarray:
     return arr
 
 
-def _model(p, prefix: str):
-    """(a, b, d, l1, l2) of the controller's model of one robot."""
-    return tuple(p[P[f"{prefix}_{k}"]] for k in ("a", "b", "d", "l1", "l2"))
+@kernel
+def locked_inertia_entries(q1, q2a, p):
+    """The controller's locked inertia rho M1(q1) + M2(q2) / (A A^T) at master joints q1
+    and scaled slave coordinates q2a = A q2 + o (pairs), as a 2x2 tuple [kg m^2]."""
+    rho = float(p[P_RHO])
+    A1, A2 = float(p[P_ALPHA_1]), float(p[P_ALPHA_2])
+    m = kinematics.inertia_entries(q1[1], float(p[P_M_A]), float(p[P_M_B]), float(p[P_M_D]))
+    s = kinematics.inertia_entries((q2a[1] - float(p[P_ALPHA_O2])) / A2, float(p[P_S_A]),
+                                   float(p[P_S_B]), float(p[P_S_D]))
+    return (rho * m[0] + s[0] / (A1 * A1), rho * m[1] + s[1] / (A1 * A2),
+            rho * m[2] + s[2] / (A2 * A1), rho * m[3] + s[3] / (A2 * A2))
 
 
-def control_law(u: np.ndarray, tanks: np.ndarray, p: np.ndarray, T: float,
-                y: np.ndarray, new_tanks: np.ndarray) -> None:
+@kernel
+def guidance_field(q1, q2a, p):
+    """The normalised field V_L (42) at (q1, q2a) [rad/s], with the controller's model."""
+    field = field_entries(q1, q2a, float(p[P_FIELD_BLEND]), float(p[P_FIELD_RATE]),
+                          float(p[P_FIELD_Q2]), float(p[P_FIELD_GAIN]))
+    return normalise(field, locked_inertia_entries(q1, q2a, p), float(p[P_E_V]))
+
+
+@kernel
+def guidance_torque(q1, q2a, qd1, qd2a, v_L, M_L, C_L, p):
+    """The PVFC torque (44) on the locked system [N m] (see :func:`pvfc.pvfc_torque`)."""
+    V = guidance_field(q1, q2a, p)
+    ahead = guidance_field((q1[0] + DT_PROBE * qd1[0], q1[1] + DT_PROBE * qd1[1]),
+                           (q2a[0] + DT_PROBE * qd2a[0], q2a[1] + DT_PROBE * qd2a[1]), p)
+    behind = guidance_field((q1[0] - DT_PROBE * qd1[0], q1[1] - DT_PROBE * qd1[1]),
+                            (q2a[0] - DT_PROBE * qd2a[0], q2a[1] - DT_PROBE * qd2a[1]), p)
+    V_dot = ((ahead[0] - behind[0]) / (2.0 * DT_PROBE),
+             (ahead[1] - behind[1]) / (2.0 * DT_PROBE))
+    return pvfc_entries(V, V_dot, v_L, M_L, C_L, float(p[P_E_V]), float(p[P_SIGMA]))
+
+
+@kernel
+def control_law(u, tanks, p, T, y, new_tanks):
     """One sample of the controller: torques into ``y``, the tanks it leads to into
     ``new_tanks``.
 
     u = (q1, qd1, q2, qd2, f1, f2) [rad, rad/s, rad, rad/s, N, N]; ``tanks`` as
     committed after the previous sample; T the sample period [s].
     """
-    q1, qd1, q2, qd2, f1, f2 = (u[2 * i:2 * i + 2] for i in range(6))
-    rho, eta = p[P["rho"]], p[P["eta"]]
-    Kp = np.diag(p[P["Kp_1"]:P["Kp_2"] + 1])
-    Kv = np.diag(p[P["Kv_1"]:P["Kv_2"] + 1])
-    ma, mb, md, ml1, ml2 = _model(p, "m")
-    sa, sb, sd, sl1, sl2 = _model(p, "s")
+    T = float(T)
+    q1 = (float(u[0]), float(u[1]))
+    qd1 = (float(u[2]), float(u[3]))
+    q2 = (float(u[4]), float(u[5]))
+    qd2 = (float(u[6]), float(u[7]))
+    f1 = (float(u[8]), float(u[9]))
+    f2 = (float(u[10]), float(u[11]))
+    rho, eta = float(p[P_RHO]), float(p[P_ETA])
+    Kp1, Kp2 = float(p[P_KP_1]), float(p[P_KP_2])
+    Kv1, Kv2 = float(p[P_KV_1]), float(p[P_KV_2])
+    ma, mb, md = float(p[P_M_A]), float(p[P_M_B]), float(p[P_M_D])
+    ml1, ml2 = float(p[P_M_L1]), float(p[P_M_L2])
+    sa, sb, sd = float(p[P_S_A]), float(p[P_S_B]), float(p[P_S_D])
+    sl1, sl2 = float(p[P_S_L1]), float(p[P_S_L2])
     # Kinematic scaling: the slave in coordinates q2a = A q2 + o (A diagonal).
-    A = p[P["alpha_1"]:P["alpha_2"] + 1]
-    offset = p[P["alpha_o1"]:P["alpha_o2"] + 1]
-    q2a, qd2a = A * q2 + offset, A * qd2
+    A1, A2 = float(p[P_ALPHA_1]), float(p[P_ALPHA_2])
+    q2a = (A1 * q2[0] + float(p[P_ALPHA_O1]), A2 * q2[1] + float(p[P_ALPHA_O2]))
+    qd2a = (A1 * qd2[0], A2 * qd2[1])
     # Forces in joint space through the controller's own kinematics (J^T f).
-    F1 = kinematics.jacobian(q1, ml1, ml2).T @ f1
-    F2 = (kinematics.jacobian(q2, sl1, sl2).T @ f2) / A
-    M1 = kinematics.inertia(q1, ma, mb, md)
-    M2 = kinematics.inertia(q2, sa, sb, sd) / np.outer(A, A)
-    C1 = kinematics.coriolis(q1, qd1, mb)
-    C2 = kinematics.coriolis(q2, qd2, sb) / np.outer(A, A)
-    d = decompose(rho, M1, M2, C1, C2, qd1, qd2a)
-    vL, qEd = d.v_L, d.qE_dot
-    qE = q1 - q2a
+    F1 = tmatvec(kinematics.jacobian_entries(q1[0], q1[1], ml1, ml2), f1)
+    F2 = tmatvec(kinematics.jacobian_entries(q2[0], q2[1], sl1, sl2), f2)
+    F2 = (F2[0] / A1, F2[1] / A2)
+    AA = (A1 * A1, A1 * A2, A2 * A1, A2 * A2)
+    M1 = kinematics.inertia_entries(q1[1], ma, mb, md)
+    M2 = kinematics.inertia_entries(q2[1], sa, sb, sd)
+    M2 = (M2[0] / AA[0], M2[1] / AA[1], M2[2] / AA[2], M2[3] / AA[3])
+    C1 = kinematics.coriolis_entries(q1[1], qd1[0], qd1[1], mb)
+    C2 = kinematics.coriolis_entries(q2[1], qd2[0], qd2[1], sb)
+    C2 = (C2[0] / AA[0], C2[1] / AA[1], C2[2] / AA[2], C2[3] / AA[3])
+    phi, M_L, M_E, C_L, C_LE, C_EL, vL, qEd = decompose_entries(rho, M1, M2, C1, C2, qd1,
+                                                                qd2a)
+    qE = (q1[0] - q2a[0], q1[1] - q2a[1])
     # Potential fields (38): T_P* = S^-T (-rho dphi1; -dphi2).
-    phi1, dphi1 = joint_potential(q1, (ml1, ml2), p[P["m_cx"]:P["m_cy"] + 1],
-                                  p[P["m_ra"]:P["m_rb"] + 1],
-                                  p[P["m_k"]] * p[P["pot_on"]])
-    phi2, dphi2 = joint_potential(q2, (sl1, sl2), p[P["s_cx"]:P["s_cy"] + 1],
-                                  p[P["s_ra"]:P["s_rb"] + 1],
-                                  p[P["s_k"]] * p[P["pot_on"]])
-    dphi2 = dphi2 / A
-    T_PL = -rho * dphi1 - dphi2
-    T_PE = d.phi.T @ (-rho * dphi1) + (d.phi.T - np.eye(2)) @ (-dphi2)
+    pot_on = float(p[P_POT_ON])
+    phi1, dphi1_1, dphi1_2 = joint_potential_entries(
+        q1[0], q1[1], ml1, ml2, float(p[P_M_CX]), float(p[P_M_CY]), float(p[P_M_RA]),
+        float(p[P_M_RB]), float(p[P_M_K]) * pot_on)
+    phi2, dphi2_1, dphi2_2 = joint_potential_entries(
+        q2[0], q2[1], sl1, sl2, float(p[P_S_CX]), float(p[P_S_CY]), float(p[P_S_RA]),
+        float(p[P_S_RB]), float(p[P_S_K]) * pot_on)
+    dphi2_1, dphi2_2 = dphi2_1 / A1, dphi2_2 / A2
+    T_PL = (-rho * dphi1_1 - dphi2_1, -rho * dphi1_2 - dphi2_2)
+    # T_PE = phi^T (-rho dphi1) + (phi - I)^T (-dphi2)
+    a = tmatvec(phi, (-rho * dphi1_1, -rho * dphi1_2))
+    b = tmatvec((phi[0] - 1.0, phi[1], phi[2], phi[3] - 1.0), (-dphi2_1, -dphi2_2))
+    T_PE = (a[0] + b[0], a[1] + b[1])
     # Intrinsically passive: decoupling (28) and PVFC (44), zero supply (skew).
-    T_L = d.C_LE @ qEd
-    T_E = d.C_EL @ vL
-    if p[P["pvfc_on"]] != 0.0:
-        def locked_inertia(a, b):
-            return rho * kinematics.inertia(a, ma, mb, md) + \
-                kinematics.inertia((b - offset) / A, sa, sb, sd) / np.outer(A, A)
-        T_L = T_L + pvfc_torque(q1, q2a, qd1, qd2a, vL, d.M_L, d.C_L, p[P["field_blend"]],
-                                locked_inertia, p[P["field_rate"]], p[P["field_q2"]],
-                                p[P["field_gain"]], p[P["E_V"]], p[P["sigma"]])
+    T_L = matvec(C_LE, qEd)
+    T_E = matvec(C_EL, vL)
+    if p[P_PVFC_ON] != 0.0:
+        G = guidance_torque(q1, q2a, qd1, qd2a, vL, M_L, C_L, p)
+        T_L = (T_L[0] + G[0], T_L[1] + G[1])
     # D-action, always on: dissipates (what the shape flywheel does not recapture).
-    T_E = T_E - Kv @ qEd
+    T_E = (T_E[0] - Kv1 * qEd[0], T_E[1] - Kv2 * qEd[1])
     # The funded actions and the energy each would supply over this sample [J].
-    T_coord_L, T_coord_E = T_PL, -Kp @ qE + T_PE
-    s_P = (T_coord_L @ vL + T_coord_E @ qEd) * T
-    F_L, F_E = d.split_forces(F1, F2)
-    T0_L = (1.0 - eta) / eta * (F_L + T_PL) if p[P["scaling_on"]] != 0.0 else np.zeros(2)
-    T_ff_E = -(F_E + T_PE) if p[P["ff_on"]] != 0.0 else np.zeros(2)
-    s_L = T0_L @ vL * T
-    s_E = T_ff_E @ qEd * T
-    damping = qEd @ Kv @ qEd * T
-    E_L, E_E, E_P, x_L, x_E, started = tanks
-    f_o = p[P["f_o"]]
-    M_fL, M_fE = p[P["M_fL"]], p[P["M_fE"]]
+    T_coord_L = T_PL
+    T_coord_E = (-Kp1 * qE[0] + T_PE[0], -Kp2 * qE[1] + T_PE[1])
+    s_P = (dot(T_coord_L, vL) + dot(T_coord_E, qEd)) * T
+    F_L, F_E = split_forces(rho, phi, F1, F2)
+    T0_L = (0.0, 0.0)
+    if p[P_SCALING_ON] != 0.0:
+        k = (1.0 - eta) / eta
+        T0_L = (k * (F_L[0] + T_PL[0]), k * (F_L[1] + T_PL[1]))
+    T_ff_E = (0.0, 0.0)
+    if p[P_FF_ON] != 0.0:
+        T_ff_E = (-(F_E[0] + T_PE[0]), -(F_E[1] + T_PE[1]))
+    s_L = dot(T0_L, vL) * T
+    s_E = dot(T_ff_E, qEd) * T
+    qEd_Kv_qEd = qEd[0] * Kv1 * qEd[0] + qEd[1] * Kv2 * qEd[1]
+    damping = qEd_Kv_qEd * T
+    E_L, E_E, E_P = float(tanks[L_EL]), float(tanks[L_EE]), float(tanks[L_EP])
+    x_L, x_E, started = float(tanks[L_XL]), float(tanks[L_XE]), float(tanks[L_STARTED])
+    f_o = float(p[P_F_O])
+    M_fL, M_fE = float(p[P_M_FL]), float(p[P_M_FE])
     # Region C (76) with the Lyapunov function (31).
-    eps = p[P["epsilon"]]
-    V = 0.5 * qEd @ d.M_E @ qEd + 0.5 * qE @ (Kp + eps * Kv) @ qE + eps * qE @ d.M_E @ qEd
-    region = 2.0 * p[P["D_max"]] / (p[P["gamma"]] * p[P["delta_v"]])
-    kappa_c1 = 0.5 * qE @ Kp @ qE + rho * phi1 + phi2
+    eps = float(p[P_EPSILON])
+    V = (0.5 * quad(qEd, M_E, qEd)
+         + 0.5 * (qE[0] * (Kp1 + eps * Kv1) * qE[0] + qE[1] * (Kp2 + eps * Kv2) * qE[1])
+         + eps * quad(qE, M_E, qEd))
+    sqrt_V = math.sqrt(0.0 if 0.0 > V else V)  # noqa: FURB136 (max(V, 0.0), spelled out)
+    region = 2.0 * float(p[P_D_MAX]) / (float(p[P_GAMMA]) * float(p[P_DELTA_V]))
+    kappa_c1 = 0.5 * (qE[0] * Kp1 * qE[0] + qE[1] * Kp2 * qE[1]) + rho * phi1 + phi2
     if started == 0.0:
         E_P = kappa_c1  # the coordination storage (52) holds what the initial state holds
-        if p[P["init_theorem2"]] != 0.0:  # (75) and (78), with a 1 % margin
-            E_L = 1.01 * (0.5 * M_fL * f_o * f_o + abs(1.0 - eta) * p[P["E_L_bound"]])
-            E_E = 1.01 * (0.5 * M_fE * f_o * f_o + region * math.sqrt(max(V, 0.0)))
+        if p[P_INIT_THEOREM2] != 0.0:  # (75) and (78), with a 1 % margin
+            E_L = 1.01 * (0.5 * M_fL * f_o * f_o + abs(1.0 - eta) * float(p[P_E_L_BOUND]))
+            E_E = 1.01 * (0.5 * M_fE * f_o * f_o + region * sqrt_V)
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
-    in_C = E_E - 0.5 * M_fE * f_o * f_o > region * math.sqrt(max(V, 0.0))
+    in_C = E_E - 0.5 * M_fE * f_o * f_o > region * sqrt_V
     # Outputs show the storage at this sample, before its action is paid for.
     y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
-    if p[P["passive_on"]] == 0.0:      # ablation: every action in full, tanks only tallied
+    if p[P_PASSIVE_ON] == 0.0:   # ablation: every action in full, tanks only tallied
         c_L = c_E = c_P = 1.0
         xg_L = xg_E = 1.0
         pt = 1.0
         E_L, E_E, E_P = E_L - s_L, E_E + damping - s_E, E_P - s_P
-    elif p[P["euler"]] != 0.0:         # the literal explicit-Euler flywheels (not passive)
+    elif p[P_EULER] != 0.0:      # the literal explicit-Euler flywheels (not passive)
         pt = 1.0 if (in_C and x_E != 0.0) else 0.0
         xg_L, xg_E = flywheel.x_g(x_L, f_o), flywheel.x_g(x_E, f_o)
         c_L, c_E, c_P = x_L * flywheel.g(x_L, f_o), pt, 1.0
         # (59)-(60): L_Tf = -Pi_phi^T v_L, E_Tf = -Sigma_E^T qE_dot.
-        Tf_L = -flywheel.g(x_L, f_o) * (T0_L @ vL)
-        Tf_E = flywheel.g(x_E, f_o) * (qEd @ Kv @ qEd) - (pt / x_E if x_E else 0.0) * (T_ff_E @ qEd)
+        Tf_L = -flywheel.g(x_L, f_o) * dot(T0_L, vL)
+        Tf_E = (flywheel.g(x_E, f_o) * qEd_Kv_qEd
+                - (pt / x_E if x_E != 0.0 else 0.0) * dot(T_ff_E, qEd))
         x_L = flywheel.euler_speed(x_L, Tf_L, M_fL, T)
         x_E = flywheel.euler_speed(x_E, Tf_E, M_fE, T)
         E_L, E_E = 0.5 * M_fL * x_L * x_L, 0.5 * M_fE * x_E * x_E
         E_P = E_P - s_P
-    else:                              # exact ledgers
+    else:                        # exact ledgers
         xg_L = flywheel.x_g(flywheel.speed(E_L, M_fL), f_o)
         xg_E = flywheel.x_g(flywheel.speed(E_E, M_fE), f_o)
         pt = 1.0 if in_C else 0.0
@@ -174,18 +241,20 @@ def control_law(u: np.ndarray, tanks: np.ndarray, p: np.ndarray, T: float,
         E_E = E_E + recapture - c_E * s_E
         E_P = E_P - c_P * s_P
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
-    T_L = T_L + c_P * T_coord_L + c_L * T0_L
-    T_E = T_E + c_P * T_coord_E + c_E * T_ff_E
-    T1, T2a = d.joint_torques(T_L, T_E)
-    T2 = A * T2a
-    new_tanks[:] = (E_L, E_E, E_P, x_L, x_E, 1.0)
-    y[0:2] = T1
-    y[2:4] = T2
+    T_L = (T_L[0] + c_P * T_coord_L[0] + c_L * T0_L[0],
+           T_L[1] + c_P * T_coord_L[1] + c_L * T0_L[1])
+    T_E = (T_E[0] + c_P * T_coord_E[0] + c_E * T_ff_E[0],
+           T_E[1] + c_P * T_coord_E[1] + c_E * T_ff_E[1])
+    T1, T2a = joint_torques(rho, phi, T_L, T_E)
+    T2 = (A1 * T2a[0], A2 * T2a[1])
+    new_tanks[L_EL], new_tanks[L_EE], new_tanks[L_EP] = E_L, E_E, E_P
+    new_tanks[L_XL], new_tanks[L_XE], new_tanks[L_STARTED] = x_L, x_E, 1.0
+    y[0], y[1], y[2], y[3] = T1[0], T1[1], T2[0], T2[1]
     y[8] = kappa_c1
-    y[9] = rho * T1 @ qd1 + T2 @ qd2
+    y[9] = rho * dot(T1, qd1) + dot(T2, qd2)
     y[10], y[11], y[12], y[13] = pt, xg_L, xg_E, c_P
-    y[14:16] = qE
-    y[16:18] = vL
+    y[14], y[15] = qE[0], qE[1]
+    y[16], y[17] = vL[0], vL[1]
 
 
 @register_block
@@ -283,6 +352,9 @@ class LeeLiController(Block):
             if not (a > 0 and d > 0 and a * d - d * d - b * b > 0 and l1 > 0 and l2 > 0):
                 raise BlockConfigError(f"{name}: need a, d, l1, l2 > 0 and a d - d^2 - b^2 > 0 "
                                        "(positive definite inertia)", name)
+        for name in ("master_region", "slave_region"):
+            if not np.all(np.asarray(p[name], dtype=float)[2:] > 0):
+                raise BlockConfigError(f"{name}: the radii a, b must be > 0", name)
         for name in ("f_o", "D_max", "gamma", "delta_v", "E_V"):
             if p[name] <= 0:
                 raise BlockConfigError(f"{name} must be > 0", name)
@@ -339,10 +411,13 @@ class LeeLiController(Block):
         return x
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         # The law runs once per sample; it leaves the tanks it leads to in x's second half.
-        control_law(u, x[:N_TANK], p, p[P["period"]], y, x[N_TANK:])
+        control_law(u, x[:N_TANK], p, p[P_PERIOD], y, x[N_TANK:])
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
-        x[:N_TANK] = x[N_TANK:]
+        for i in range(N_TANK):
+            x[i] = x[N_TANK + i]

@@ -24,23 +24,34 @@ controller supply over every sample: sum of supplies <= kappa_c(0) - kappa_c(k),
 exactly (Theorem 1 item 1, in sampled data). E_P starts at kappa_c,1(0) and
 follows the sampled spring; its distance from the true kappa_c,1(q) is the
 sampling residual, reported, not hidden.
+
+Every function here is a kernel (:mod:`cosim.kernel`). ``min``/``max`` are
+written as the comparisons Python's builtins make (first argument unless the
+second is strictly smaller/larger), so signed zeros come out the same compiled.
 """
 
 from __future__ import annotations
 
 import math
 
+from cosim.kernel import kernel
 
+
+@kernel
 def speed(energy: float, inertia: float) -> float:
     """Flywheel speed |x| [rad/s] holding ``energy`` [J] with ``inertia`` [kg m^2]."""
-    return math.sqrt(2.0 * max(energy, 0.0) / inertia)
+    held = 0.0 if 0.0 > energy else energy  # noqa: FURB136 (max(energy, 0.0), spelled out)
+    return math.sqrt(2.0 * held / inertia)
 
 
+@kernel
 def x_g(x: float, f_o: float) -> float:
     """x g(x) = min(1, |x| / f_o): how much of a funded action a flywheel allows (68)."""
-    return min(1.0, abs(x) / f_o)
+    ratio = abs(x) / f_o
+    return ratio if ratio < 1.0 else 1.0  # noqa: FURB136 (min(1.0, ratio), spelled out)
 
 
+@kernel
 def g(x: float, f_o: float) -> float:
     """The threshold function g of (68)."""
     if abs(x) > f_o:
@@ -54,6 +65,7 @@ def g(x: float, f_o: float) -> float:
 ROUND_OFF_J = 1e-12
 
 
+@kernel
 def fund(wanted: float, supply: float, available: float) -> float:
     """The share c <= wanted of an action supplying ``supply`` [J] that ``available`` [J]
     can pay for (an action that returns energy, supply <= 0, is always allowed).
@@ -64,9 +76,10 @@ def fund(wanted: float, supply: float, available: float) -> float:
     """
     if supply <= 0.0 or wanted * supply <= available + ROUND_OFF_J:
         return wanted
-    return max(available, 0.0) / supply
+    return (0.0 if 0.0 > available else available) / supply  # noqa: FURB136 (max(available, 0))
 
 
+@kernel
 def euler_speed(x: float, torque: float, inertia: float, T: float) -> float:
     """One explicit-Euler step of Mf xdd = Tf: the literal, non-passive update."""
     return x + T * torque / inertia

@@ -8,6 +8,9 @@ radii (a, b). Outside it the potential is a smooth (C1) barrier
 which for a circle is k/2 times the squared distance outside it: a spring of
 stiffness k [N/m] at the edge. In joint space, d phi / dq = J(q)^T grad_p phi.
 A stiffness of 0 switches the field off.
+
+:func:`barrier_entries` and :func:`joint_potential_entries` are kernels on
+scalars; :func:`barrier` and :func:`joint_potential` their Python faces.
 """
 
 from __future__ import annotations
@@ -17,26 +20,46 @@ import math
 import numpy as np
 
 from cosim import kinematics
+from cosim.kernel import kernel
+
+
+@kernel
+def barrier_entries(px, py, cx, cy, ra, rb, stiffness):
+    """(phi [J], d phi/dx, d phi/dy [N]) of the elliptic barrier at tip position (px, py)."""
+    if stiffness == 0.0:
+        return 0.0, 0.0, 0.0
+    dx, dy = (px - cx) / ra, (py - cy) / rb
+    r = math.sqrt(dx * dx + dy * dy)  # not math.hypot: CPython's and libm's differ
+    if r <= 1.0:
+        return 0.0, 0.0, 0.0
+    scale = 0.5 * (ra + rb)
+    s = (r - 1.0) * scale
+    ks = stiffness * s * scale
+    return 0.5 * stiffness * s * s, ks * (dx / ra / r), ks * (dy / rb / r)
+
+
+@kernel
+def joint_potential_entries(q1, q2, l1, l2, cx, cy, ra, rb, stiffness):
+    """(phi [J], d phi/dq1, d phi/dq2 [N m]) for a robot with links l1, l2 at joints q."""
+    if stiffness == 0.0:
+        return 0.0, 0.0, 0.0
+    px, py = kinematics.forward_entries(q1, q2, l1, l2)
+    value, gx, gy = barrier_entries(px, py, cx, cy, ra, rb, stiffness)
+    J = kinematics.jacobian_entries(q1, q2, l1, l2)
+    return value, J[0] * gx + J[2] * gy, J[1] * gx + J[3] * gy
 
 
 def barrier(p: np.ndarray, center, radii, stiffness: float) -> tuple[float, np.ndarray]:
     """(phi [J], grad_p phi [N]) of the elliptic barrier at tip position p [m]."""
-    if stiffness == 0.0:
-        return 0.0, np.zeros(2)
-    dx, dy = (p[0] - center[0]) / radii[0], (p[1] - center[1]) / radii[1]
-    r = math.hypot(dx, dy)
-    if r <= 1.0:
-        return 0.0, np.zeros(2)
-    scale = 0.5 * (radii[0] + radii[1])
-    s = (r - 1.0) * scale
-    grad_r = np.array([dx / radii[0], dy / radii[1]]) / r
-    return 0.5 * stiffness * s * s, stiffness * s * scale * grad_r
+    value, gx, gy = barrier_entries(float(p[0]), float(p[1]), float(center[0]),
+                                    float(center[1]), float(radii[0]), float(radii[1]),
+                                    float(stiffness))
+    return value, np.array([gx, gy])
 
 
 def joint_potential(q: np.ndarray, lengths, center, radii, stiffness) -> tuple[float, np.ndarray]:
     """(phi [J], d phi / dq [N m]) for a robot with links ``lengths`` at joints q."""
-    if stiffness == 0.0:
-        return 0.0, np.zeros(2)
-    p = kinematics.forward(q, *lengths)
-    value, grad_p = barrier(p, center, radii, stiffness)
-    return value, kinematics.jacobian(q, *lengths).T @ grad_p
+    value, g1, g2 = joint_potential_entries(
+        float(q[0]), float(q[1]), float(lengths[0]), float(lengths[1]), float(center[0]),
+        float(center[1]), float(radii[0]), float(radii[1]), float(stiffness))
+    return value, np.array([g1, g2])
