@@ -210,9 +210,11 @@ def test_the_same_sweep_on_a_scheduler_and_worker_processes_gives_identical_rows
 
 def test_failures_and_timeouts_are_rows_and_the_others_are_kept(tmp_path):
     # The sweep section of the file gives the axes: the event sets m = 1 (harmless)
-    # or m = 0 (the FMU fails at 0.2 s); a 200 s run does not finish within 2 s.
+    # or m = 0 (the FMU fails at 0.2 s); a 200 s run on the Python loop does not
+    # finish within 2 s (the compiled loop would).
     exp = _experiment(tmp_path, f"""
 include: {OSCILLATOR}
+engine: python
 time: {{start: 0.0, stop: 0.5, step: 0.0005}}
 events:
   - {{at: 0.2, block: plant, parameter: m, value: 1.0}}

@@ -37,14 +37,28 @@ def run_with_engine(plan, engine: str = "auto", progress: bool = False,
     DiagramError
         If ``engine`` is unknown, or is ``compiled`` and a block cannot be compiled.
     """
-    from cosim.engine.loop import run_plan
+    return run_chosen(plan, choose_loop(plan, engine, profile), progress)
+
+
+def choose_loop(plan, engine: str = "auto", profile: bool = False):
+    """``(loop, note)``: the compiled loop ready to run, or None for the Python loop.
+
+    Compiling (or loading from the cache) happens here, so that a caller can keep
+    it out of a run's time limit.
+    """
     if engine not in ENGINES:
         raise DiagramError(_problem(plan, f"unknown engine {engine!r}",
                                     "use auto, compiled or python"))
-    loop, note = None, "asked for" if engine == "python" else ""
-    if engine != "python":
-        loop, note = _compile(plan, engine, profile)
+    if engine == "python":
+        return None, "asked for"
+    return _compile(plan, engine, profile)
+
+
+def run_chosen(plan, chosen, progress: bool = False):
+    """Run ``plan`` with what :func:`choose_loop` returned."""
+    loop, note = chosen
     if loop is None:
+        from cosim.engine.loop import run_plan
         result = run_plan(plan, progress=progress)
         result.set_engine("python", note, 0.0)
         return result

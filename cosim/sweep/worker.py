@@ -293,7 +293,7 @@ def run_point(task: Task, blobs: dict) -> dict:
 
 def _run(task: Task, blobs: dict, out: dict) -> dict:
     from cosim.diagram.model import Diagram
-    from cosim.engine.loop import run_plan
+    from cosim.engine.engines import choose_loop, run_chosen
 
     doc = task.doc
     for where, sha, name in task.files:
@@ -301,7 +301,9 @@ def _run(task: Task, blobs: dict, out: dict) -> dict:
     diagram = Diagram(doc, Path(task.source) if task.source else None, dict(task.overrides))
     plan = diagram.plan()
     try:
-        reason, result = call_guarded(lambda: run_plan(plan), task.timeout_s, task.sweep)
+        chosen = choose_loop(plan, diagram.engine)  # compiling is not the run's time
+        reason, result = call_guarded(lambda: run_chosen(plan, chosen), task.timeout_s,
+                                      task.sweep)
     finally:
         plan.close()
     if reason is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+from pathlib import Path
 
 from cosim.engine.compiled.fmi_calls import _offset
 from cosim.kernel import compiled
@@ -51,14 +52,15 @@ class NativeLowering:
         return [f"K{i}u({t}, {h}, u{i}, x{i}, p{i})"]
 
     def key(self) -> str:
-        """The kernels' identity and source: a changed kernel is a new loop."""
+        """The kernels' identity and the source of their modules: a changed kernel or
+        helper beside it is a new loop (cosim's own files are all in the key anyway)."""
         parts = []
         for fn in self.kernels.values():
             try:
-                text = inspect.getsource(fn)
+                text = Path(inspect.getsourcefile(fn)).read_bytes()
             except (OSError, TypeError):
-                text = repr(fn.__code__.co_code)
+                text = fn.__code__.co_code
             parts.append(f"{fn.__module__}.{fn.__qualname__}:"
-                         f"{hashlib.sha256(text.encode()).hexdigest()[:16]}")
+                         f"{hashlib.sha256(text).hexdigest()[:16]}")
         return ";".join(parts)
 
