@@ -6,6 +6,7 @@ import numpy as np
 
 from cosim.block import Block
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -19,10 +20,14 @@ class Gain(Block):
     outputs = (Signal("y", size="n", feedthrough=True),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
-        y[:] = p[0] * u
+        k = p[0]
+        for i in range(y.shape[0]):
+            y[i] = k * u[i]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 
@@ -37,11 +42,15 @@ class Add(Block):
     outputs = (Signal("y", size="n", feedthrough=True),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
+        ka, kb = p[0], p[1]
         n = y.shape[0]
-        y[:] = p[0] * u[:n] + p[1] * u[n:]
+        for i in range(n):
+            y[i] = ka * u[i] + kb * u[n + i]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 
@@ -65,9 +74,12 @@ class Integrator(Block):
         return np.atleast_1d(np.asarray(self.params["x0"], dtype=float)).copy()
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[:] = x
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
-        x += h * u
+        for i in range(x.shape[0]):
+            x[i] += h * u[i]

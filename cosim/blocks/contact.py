@@ -21,9 +21,32 @@ import numpy as np
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
 from cosim.errors import did_you_mean
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 LAWS = {"kelvin_voigt": 0.0, "hunt_crossley": 1.0}
+
+
+@kernel
+def contact(u, p):
+    """(penetration [m], its rate [m/s], normal force [N], elastic force [N]) of a Wall.
+
+    ``u`` is [p (2), v (2)], ``p`` the Wall's parameter vector.
+    """
+    delta = -((u[0] - p[0]) * p[2] + (u[1] - p[1]) * p[3])
+    rate = -(u[2] * p[2] + u[3] * p[3])
+    if delta <= 0.0:
+        return delta, rate, 0.0, 0.0
+    k, c, e = p[4], p[5], p[6]
+    if p[7] == 0.0:  # Kelvin-Voigt
+        elastic = k * delta
+        force = elastic + c * rate
+    else:            # Hunt-Crossley
+        elastic = k * delta ** e
+        force = elastic * (1.0 + c * rate)
+    if 0.0 > force:  # max(force, 0.0), spelt out for nan: the wall never pulls
+        force = 0.0
+    return delta, rate, force, elastic
 
 
 @register_block
@@ -96,24 +119,9 @@ class Wall(Block):
         return slice(*at)
 
     @staticmethod
-    def _contact(u, p):
-        """(penetration [m], its rate [m/s], normal force [N], elastic force [N])."""
-        delta = -((u[0] - p[0]) * p[2] + (u[1] - p[1]) * p[3])
-        rate = -(u[2] * p[2] + u[3] * p[3])
-        if delta <= 0.0:
-            return delta, rate, 0.0, 0.0
-        k, c, e = p[4], p[5], p[6]
-        if p[7] == 0.0:  # Kelvin-Voigt
-            elastic = k * delta
-            force = elastic + c * rate
-        else:            # Hunt-Crossley
-            elastic = k * delta ** e
-            force = elastic * (1.0 + c * rate)
-        return delta, rate, max(force, 0.0), elastic
-
-    @staticmethod
+    @kernel
     def output(t, u, x, p, y):
-        delta, rate, force, elastic = Wall._contact(u, p)
+        delta, _, force, elastic = contact(u, p)
         y[0] = force * p[2]
         y[1] = force * p[3]
         if delta > 0.0:
@@ -125,8 +133,9 @@ class Wall(Block):
         y[4] = delta
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
-        delta, rate, force, elastic = Wall._contact(u, p)
+        _, rate, force, elastic = contact(u, p)
         x[0] += (force - elastic) * rate * h
 
 
@@ -142,10 +151,12 @@ class FreeSpace(Block):
     power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[:] = 0.0
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 

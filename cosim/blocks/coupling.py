@@ -13,6 +13,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -71,6 +72,7 @@ class JointCoupling(Block):
         p[self.parameter_slice(name)] = value
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         n = u.shape[0] // 4
         energy = 0.0
@@ -84,6 +86,7 @@ class JointCoupling(Block):
         y[2 * n + 1] = x[0]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         n = u.shape[0] // 4
         for i in range(n):

@@ -16,6 +16,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -77,6 +78,7 @@ class DelayLine(Block):
         p[0] = float(value)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         steps = p[0] / p[1]
         k = int(math.floor(steps + 1e-9))
@@ -95,6 +97,7 @@ class DelayLine(Block):
                 y[c] = (1.0 - f) * a + f * b
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         slots = int(p[2])
         n = u.shape[0]

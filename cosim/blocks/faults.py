@@ -19,6 +19,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 KINDS = {"dropout": 0.0, "stuck": 1.0, "spike": 2.0, "offset": 3.0}
@@ -65,25 +66,29 @@ class Faults(Block):
         return np.concatenate([[len(self.table)], self.table.ravel()])
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         n = u.shape[0]
         y[:] = u
         for i in range(int(p[0])):
-            row = p[1 + i * (3 + n):1 + (i + 1) * (3 + n)]
-            if not row[1] <= t < row[2]:
+            r = 1 + i * (3 + n)    # the fault's row: kind, from, to, value (n)
+            if not p[r + 1] <= t < p[r + 2]:
                 continue
-            if row[0] == 0.0:      # dropout
-                y[:] = row[3:]
-            elif row[0] == 1.0:    # stuck
-                y[:] = x
-            else:                  # spike, offset
-                y[:] = y + row[3:]
+            kind = p[r]
+            for c in range(n):
+                if kind == 0.0:    # dropout
+                    y[c] = p[r + 3 + c]
+                elif kind == 1.0:  # stuck
+                    y[c] = x[c]
+                else:              # spike, offset
+                    y[c] = y[c] + p[r + 3 + c]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         n = u.shape[0]
         for i in range(int(p[0])):
-            row = p[1 + i * (3 + n):1 + (i + 1) * (3 + n)]
-            if row[0] == 1.0 and row[1] <= t < row[2]:
+            r = 1 + i * (3 + n)
+            if p[r] == 1.0 and p[r + 1] <= t < p[r + 2]:
                 return  # stuck: keep holding
         x[:] = u        # remember the last input, for a stuck fault to come

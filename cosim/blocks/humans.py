@@ -20,17 +20,20 @@ replaces another in a diagram with one line.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 HAND = (PowerPortDecl("hand", "LinearMechanicalPort", effort="F", flow="v"),)
 
 
+@kernel
 def minimum_jerk(t: float, t0: float, t1: float, p0: float, p1: float) -> tuple[float, float]:
     """Position and velocity of a minimum-jerk move from p0 at t0 to p1 at t1."""
     if t <= t0:
@@ -42,6 +45,22 @@ def minimum_jerk(t: float, t0: float, t1: float, p0: float, p1: float) -> tuple[
     shape = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
     rate = 30.0 * s * s * (1.0 - 2.0 * s + s * s) / T
     return p0 + (p1 - p0) * shape, (p1 - p0) * rate
+
+
+@kernel
+def intent(t, p):
+    """Intended position and velocity (each (x, y)) at time t from the packed vector."""
+    n = int(p[2])
+    w = p[4:4 + 3 * n]
+    if n == 1 or t <= w[0]:
+        return w[1], w[2], 0.0, 0.0
+    for i in range(n - 1):
+        t0, t1 = w[3 * i], w[3 * i + 3]
+        if t < t1 or i == n - 2:
+            x, vx = minimum_jerk(t, t0, t1, w[3 * i + 1], w[3 * i + 4])
+            y, vy = minimum_jerk(t, t0, t1, w[3 * i + 2], w[3 * i + 5])
+            return x, y, vx, vy
+    return w[3 * n - 2], w[3 * n - 1], 0.0, 0.0
 
 
 @register_block
@@ -110,23 +129,9 @@ class IntentHuman(Block):
                                self.waypoints.ravel(), self.phases.ravel()])
 
     @staticmethod
-    def intent(t, p):
-        """Intended position and velocity (each (x, y)) at time t from the packed vector."""
-        n = int(p[2])
-        w = p[4:4 + 3 * n]
-        if n == 1 or t <= w[0]:
-            return w[1], w[2], 0.0, 0.0
-        for i in range(n - 1):
-            t0, t1 = w[3 * i], w[3 * i + 3]
-            if t < t1 or i == n - 2:
-                x, vx = minimum_jerk(t, t0, t1, w[3 * i + 1], w[3 * i + 4])
-                y, vy = minimum_jerk(t, t0, t1, w[3 * i + 2], w[3 * i + 5])
-                return x, y, vx, vy
-        return w[3 * n - 2], w[3 * n - 1], 0.0, 0.0
-
-    @staticmethod
+    @kernel
     def output(t, u, x, p, y):
-        xd, yd, vxd, vyd = IntentHuman.intent(t, p)
+        xd, yd, vxd, vyd = intent(t, p)
         n = int(p[2])
         grip, fx, fy = 1.0, 0.0, 0.0
         ph = p[4 + 3 * n:]
@@ -139,8 +144,23 @@ class IntentHuman(Block):
         y[2], y[3], y[4] = xd, yd, grip
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
+
+
+@kernel
+def hand_rates(x0, x1, vx, vy, s0, s1, v0, v1, p):
+    """d/dt of a PassiveHand's states (hand position, velocity, grip elongation,
+    dissipated energy) with the tip velocity (v0, v1) held; ``p`` its parameters."""
+    m, k, b, kg, bg = p[0], p[1], p[2], p[3], p[4]
+    rel0, rel1 = vx - v0, vy - v1
+    force0 = kg * s0 + bg * rel0
+    force1 = kg * s1 + bg * rel1
+    ax = (-k * (x0 - p[5]) - b * vx - force0) / m
+    ay = (-k * (x1 - p[6]) - b * vy - force1) / m
+    power = b * (vx * vx + vy * vy) + bg * (rel0 * rel0 + rel1 * rel1)
+    return vx, vy, ax, ay, rel0, rel1, power
 
 
 @register_block
@@ -193,41 +213,89 @@ class PassiveHand(Block):
         return x
 
     @staticmethod
-    def _rates(x, v, p, dx):
-        m, k, b, kg, bg = p[0], p[1], p[2], p[3], p[4]
-        for i in range(2):
-            rel = x[2 + i] - v[i]
-            force = kg * x[4 + i] + bg * rel
-            dx[i] = x[2 + i]
-            dx[2 + i] = (-k * (x[i] - p[5 + i]) - b * x[2 + i] - force) / m
-            dx[4 + i] = rel
-        dx[6] = b * (x[2] * x[2] + x[3] * x[3]) + bg * ((x[2] - v[0]) ** 2 + (x[3] - v[1]) ** 2)
-
-    @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         kg, bg, k, m = p[3], p[4], p[1], p[0]
         for i in range(2):
             y[i] = kg * x[4 + i] + bg * (x[2 + i] - u[2 + i])
         y[2], y[3] = x[0], x[1]
-        y[4] = 0.5 * m * (x[2] ** 2 + x[3] ** 2) + 0.5 * k * (
-            (x[0] - p[5]) ** 2 + (x[1] - p[6]) ** 2) + 0.5 * kg * (x[4] ** 2 + x[5] ** 2)
+        dx0, dx1 = x[0] - p[5], x[1] - p[6]
+        y[4] = 0.5 * m * (x[2] * x[2] + x[3] * x[3]) + 0.5 * k * (
+            dx0 * dx0 + dx1 * dx1) + 0.5 * kg * (x[4] * x[4] + x[5] * x[5])
         y[5] = x[6]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         n = int(p[9])
         dt = h / n
-        v = u[2:4]
-        k1, k2, k3, k4, xs = (np.empty(7) for _ in range(5))
+        half, sixth = 0.5 * dt, dt / 6.0
+        v0, v1 = u[2], u[3]
+        x0, x1, x2, x3, x4, x5, x6 = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
         for _ in range(n):
-            PassiveHand._rates(x, v, p, k1)
-            xs[:] = x + 0.5 * dt * k1
-            PassiveHand._rates(xs, v, p, k2)
-            xs[:] = x + 0.5 * dt * k2
-            PassiveHand._rates(xs, v, p, k3)
-            xs[:] = x + dt * k3
-            PassiveHand._rates(xs, v, p, k4)
-            x += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            a0, a1, a2, a3, a4, a5, a6 = hand_rates(x0, x1, x2, x3, x4, x5, v0, v1, p)
+            b0, b1, b2, b3, b4, b5, b6 = hand_rates(
+                x0 + half * a0, x1 + half * a1, x2 + half * a2, x3 + half * a3,
+                x4 + half * a4, x5 + half * a5, v0, v1, p)
+            c0, c1, c2, c3, c4, c5, c6 = hand_rates(
+                x0 + half * b0, x1 + half * b1, x2 + half * b2, x3 + half * b3,
+                x4 + half * b4, x5 + half * b5, v0, v1, p)
+            d0, d1, d2, d3, d4, d5, d6 = hand_rates(
+                x0 + dt * c0, x1 + dt * c1, x2 + dt * c2, x3 + dt * c3,
+                x4 + dt * c4, x5 + dt * c5, v0, v1, p)
+            x0 += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+            x1 += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+            x2 += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+            x3 += sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+            x4 += sixth * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+            x5 += sixth * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+            x6 += sixth * (a6 + 2.0 * b6 + 2.0 * c6 + d6)
+        x[0], x[1], x[2], x[3], x[4], x[5], x[6] = x0, x1, x2, x3, x4, x5, x6
+
+
+# np.interp(t, xp, fp) as kernels, on a table packed in a parameter vector: the
+# same search and formula as numpy's (numba's np.interp is a copy of an older numpy
+# that allocates arrays), for strictly increasing times xp = p[xs:xs + n].
+
+@kernel
+def table_search(t, p, xs, n):
+    """The last j with p[xs + j] <= t: -1 before the first time, n if t is beyond the
+    last one (np.interp's binary search)."""
+    if t > p[xs + n - 1]:
+        return n
+    if t < p[xs]:
+        return -1
+    lo, hi = 0, n
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if t >= p[xs + mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+@kernel
+def table_value(t, p, xs, ys, n, j):
+    """np.interp(t, p[xs:xs + n], p[ys:ys + n]) with j = table_search(t, p, xs, n):
+    linear between the times, the end values held outside them."""
+    if math.isnan(t):
+        return t
+    if j < 0:
+        return p[ys]
+    if j >= n - 1:
+        return p[ys + n - 1]
+    x0, y0 = p[xs + j], p[ys + j]
+    if x0 == t:
+        return y0
+    x1, y1 = p[xs + j + 1], p[ys + j + 1]
+    slope = (y1 - y0) / (x1 - x0)
+    value = slope * (t - x0) + y0
+    if math.isnan(value):  # nan one way: try the other
+        value = slope * (t - x1) + y1
+        if math.isnan(value) and y0 == y1:
+            value = y0
+    return value
 
 
 @register_block
@@ -280,13 +348,15 @@ class RecordedForce(Block):
         return slice(0, 1)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         n = int(p[1])
-        times = p[2:2 + n]
-        y[0] = p[0] * np.interp(t, times, p[2 + n:2 + 2 * n])
-        y[1] = p[0] * np.interp(t, times, p[2 + 2 * n:2 + 3 * n])
+        j = table_search(t, p, 2, n)
+        y[0] = p[0] * table_value(t, p, 2, 2 + n, n, j)
+        y[1] = p[0] * table_value(t, p, 2, 2 + 2 * n, n, j)
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 

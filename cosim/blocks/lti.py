@@ -17,6 +17,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -39,6 +40,97 @@ def _system_from(spec, name: str):
         raise BlockConfigError(f"parameter '{name}' does not define a system: {exc}",
                                name) from None
     raise BlockConfigError(f"parameter '{name}' needs num and den, or A, B, C and D", name)
+
+
+#: Entries before the matrices in a linear block's parameter vector.
+_LTI_HEAD = 5
+
+
+@kernel
+def lti_output(u, at, x, p, y):
+    """y = C x + D u, channel by channel, with u read from ``u[at:]``.
+
+    ``p`` is [channels, n, m, q, m or 0 if D = 0, A, B, C, D] of one channel
+    (row-major); the sums run over the columns in order, C x first.
+    """
+    k, n, m, q, md = int(p[0]), int(p[1]), int(p[2]), int(p[3]), int(p[4])
+    oc = _LTI_HEAD + n * n + n * m
+    od = oc + q * n
+    for c in range(k):
+        xc, uc = c * n, at + c * m
+        for i in range(q):
+            acc = 0.0
+            row = oc + i * n
+            for j in range(n):
+                acc += p[row + j] * x[xc + j]
+            row = od + i * m
+            for j in range(md):
+                acc += p[row + j] * u[uc + j]
+            y[c * q + i] = acc
+
+
+@kernel
+def lti_update(u, at, x, p):
+    """x <- A x + B u, channel by channel, with u read from ``u[at:]`` (see lti_output)."""
+    k, n, m = int(p[0]), int(p[1]), int(p[2])
+    ob = _LTI_HEAD + n * n
+    new = np.empty(n)
+    for c in range(k):
+        xc, uc = c * n, at + c * m
+        for i in range(n):
+            acc = 0.0
+            row = _LTI_HEAD + i * n
+            for j in range(n):
+                acc += p[row + j] * x[xc + j]
+            row = ob + i * m
+            for j in range(m):
+                acc += p[row + j] * u[uc + j]
+            new[i] = acc
+        for i in range(n):
+            x[xc + i] = new[i]
+
+
+# One state, input and output per channel (a first-order filter or impedance, the
+# common case): the same sums as lti_output/lti_update without their loops.
+
+@kernel
+def lti1_output(u, at, x, p, y):
+    """lti_output for n = m = q = 1."""
+    c, d = p[_LTI_HEAD + 2], p[_LTI_HEAD + 3]
+    if p[4] == 0.0:    # D = 0
+        for i in range(x.shape[0]):
+            y[i] = 0.0 + c * x[i]
+    else:
+        for i in range(x.shape[0]):
+            y[i] = 0.0 + c * x[i] + d * u[at + i]
+
+
+@kernel
+def lti1_update(u, at, x, p):
+    """lti_update for n = m = q = 1."""
+    a, b = p[_LTI_HEAD], p[_LTI_HEAD + 1]
+    for i in range(x.shape[0]):
+        x[i] = 0.0 + a * x[i] + b * u[at + i]
+
+
+@kernel
+def _lti1_output(t, u, x, p, y):
+    lti1_output(u, 0, x, p, y)
+
+
+@kernel
+def _lti1_update(t, h, u, x, p):
+    lti1_update(u, 0, x, p)
+
+
+@kernel
+def _impedance1_output(t, u, x, p, y):
+    lti1_output(u, u.shape[0] // 2, x, p, y)
+
+
+@kernel
+def _impedance1_update(t, h, u, x, p):
+    lti1_update(u, u.shape[0] // 2, x, p)
 
 
 @register_block
@@ -85,9 +177,9 @@ class LTI(Block):
                 raise BlockConfigError(f"cannot discretise: {exc}", "method",
                                        "use zoh, foh, tustin or euler") from None
         k = self.params["channels"]
-        eye = np.eye(k)
-        self.A, self.B = np.kron(eye, sys.A), np.kron(eye, sys.B)
-        self.C, self.D = np.kron(eye, sys.C), np.kron(eye, sys.D)
+        # One channel's matrices; the channels are independent copies of them.
+        self.A, self.B = np.asarray(sys.A, float), np.asarray(sys.B, float)
+        self.C, self.D = np.asarray(sys.C, float), np.asarray(sys.D, float)
         self._m, self._q = sys.ninputs * k, sys.noutputs * k
 
     def declared_inputs(self):
@@ -98,31 +190,36 @@ class LTI(Block):
 
     input_unit = ""
     output_unit = ""
+    #: The step functions bind() picks for one state, input and output per channel.
+    first_order = (_lti1_output, _lti1_update)
+
+    def bind(self, u, x, p, y) -> None:
+        if self.A.shape == (1, 1) and self.B.shape == (1, 1) and self.C.shape == (1, 1):
+            self.output, self.update = self.first_order
 
     def num_states(self) -> int:
-        return self.A.shape[0]
+        return self.A.shape[0] * self.params["channels"]
 
     def parameter_vector(self) -> np.ndarray:
-        return np.concatenate([self.A.ravel(), self.B.ravel(), self.C.ravel(), self.D.ravel()])
+        # [channels, n, m, q, m if D != 0 else 0, A, B, C, D] of one channel (see _LTI_HEAD)
+        (n, m), q = self.B.shape, self.C.shape[0]
+        head = [self.params["channels"], n, m, q, m if np.any(self.D) else 0]
+        return np.concatenate([np.array(head, dtype=float), self.A.ravel(), self.B.ravel(),
+                               self.C.ravel(), self.D.ravel()])
 
     def set_parameter(self, name, value, p) -> None:
         raise BlockConfigError(f"parameter '{name}' of {self.type_name} cannot change during "
                                "a run", name)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
-        n, m, q = x.shape[0], u.shape[0], y.shape[0]
-        o = n * n + n * m
-        C = p[o:o + q * n].reshape(q, n)
-        D = p[o + q * n:o + q * n + q * m].reshape(q, m)
-        y[:] = C @ x + D @ u
+        lti_output(u, 0, x, p, y)
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
-        n, m = x.shape[0], u.shape[0]
-        A = p[:n * n].reshape(n, n)
-        B = p[n * n:n * n + n * m].reshape(n, m)
-        x[:] = A @ x + B @ u
+        lti_update(u, 0, x, p)
 
 
 @register_block
@@ -166,6 +263,8 @@ class LtiImpedance(LTI):
         Parameter("method", "zoh", kind="any", tunable=False),
     )
 
+    first_order = (_impedance1_output, _impedance1_update)
+
     def configure(self) -> None:
         super().configure()
         self.C, self.D = -self.C, -self.D  # F = -Z v
@@ -180,11 +279,11 @@ class LtiImpedance(LTI):
                        else False),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
-        m = u.shape[0] // 2
-        LTI.output(t, u[m:], x, p, y)
+        lti_output(u, u.shape[0] // 2, x, p, y)   # u = [p, v]: v is the second half
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
-        m = u.shape[0] // 2
-        LTI.update(t, h, u[m:], x, p)
+        lti_update(u, u.shape[0] // 2, x, p)

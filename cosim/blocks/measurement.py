@@ -12,16 +12,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.extending import overload, register_jitable
 
 from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 _MASK = (1 << 64) - 1
 
 
 def splitmix64(z: int) -> int:
-    """One step of the splitmix64 mixer: a well-distributed 64-bit hash of ``z``."""
+    """One step of the splitmix64 mixer: a well-distributed 64-bit hash of ``z``.
+
+    Interpreted, on Python ints masked to 64 bits; compiled code gets the same
+    function on wrapping uint64 arithmetic (:func:`_splitmix64_u64`).
+    """
     z = (z + 0x9E3779B97F4A7C15) & _MASK
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
     z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
@@ -29,11 +35,66 @@ def splitmix64(z: int) -> int:
 
 
 def gaussian(seed: int, counter: int, channel: int) -> float:
-    """A standard normal sample, a pure function of (seed, counter, channel)."""
+    """A standard normal sample, a pure function of (seed, counter, channel).
+
+    Called from a kernel, numba compiles :func:`_gaussian_u64` instead, which
+    gives the same bits (tests/test_compiled_kernels_blocks.py checks it).
+    """
     key = splitmix64(seed & _MASK) ^ (counter * 0x632BE59BD9B4E019 + channel * 0x9E3779B97F4A7C15)
     u1 = ((splitmix64(key & _MASK) >> 11) + 1) * 2.0 ** -53      # (0, 1]
     u2 = (splitmix64((key + 1) & _MASK) >> 11) * 2.0 ** -53      # [0, 1)
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+# The compiled twins: numba has no unbounded ints, so the same mixer runs on uint64,
+# whose + and * wrap modulo 2**64 as the masks above do. Every constant is a uint64
+# (numba turns uint64 mixed with a signed int into float64).
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_COUNTER = np.uint64(0x632BE59BD9B4E019)
+_ONE = np.uint64(1)
+_S11, _S27, _S30, _S31 = np.uint64(11), np.uint64(27), np.uint64(30), np.uint64(31)
+
+
+@register_jitable
+def _splitmix64_u64(z):
+    z = z + _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@register_jitable
+def _gaussian_u64(seed, counter, channel):
+    # np.uint64 of a negative int64 keeps its two's complement bits, as seed & _MASK does.
+    key = _splitmix64_u64(np.uint64(seed)) ^ (np.uint64(counter) * _COUNTER
+                                             + np.uint64(channel) * _GOLDEN)
+    # The 53-bit integers convert to float exactly, so adding 1 after the conversion is
+    # the same as before it.
+    u1 = (float(_splitmix64_u64(key) >> _S11) + 1.0) * 2.0 ** -53
+    u2 = float(_splitmix64_u64(key + _ONE) >> _S11) * 2.0 ** -53
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@overload(splitmix64)
+def _splitmix64_overload(z):
+    return lambda z: _splitmix64_u64(np.uint64(z))
+
+
+@overload(gaussian)
+def _gaussian_overload(seed, counter, channel):
+    return lambda seed, counter, channel: _gaussian_u64(seed, counter, channel)
+
+
+@kernel
+def _floor(v):
+    """math.floor(v) as a float, also for |v| >= 2**63, inf and nan (numba's math.floor
+    returns an int64)."""
+    if not -4503599627370496.0 < v < 4503599627370496.0:    # |v| >= 2**52: an integer
+        return v                                            # already (or inf, nan)
+    r = float(int(v))                                       # rounds toward zero
+    return r - 1.0 if r > v else r
 
 
 @register_block
@@ -93,6 +154,7 @@ class Measurement(Block):
         super().set_parameter(name, value, p)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         n = u.shape[0]
         std, seed, limit, quantum = p[n], int(p[n + 1]), p[n + 2], p[n + 3]
@@ -101,12 +163,16 @@ class Measurement(Block):
             v = u[c] + p[c]
             if std > 0.0:
                 v += std * gaussian(seed, k, c)
-            if limit > 0.0:
-                v = min(max(v, -limit), limit)
+            if limit > 0.0:        # min(max(v, -limit), limit), nan kept
+                if -limit > v:
+                    v = -limit
+                elif limit < v:
+                    v = limit
             if quantum > 0.0:
-                v = quantum * math.floor(v / quantum + 0.5)
+                v = quantum * _floor(v / quantum + 0.5)
             y[c] = v
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         x[0] += 1.0

@@ -12,6 +12,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -48,12 +49,14 @@ class Mass(Block):
         return np.array([self.params["x0"], self.params["v0"]])
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[0] = x[1]
         y[1] = x[0]
         y[2] = 0.5 * p[0] * x[1] * x[1]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         a = u[0] / p[0]
         x[0] += x[1] * h + 0.5 * a * h * h
@@ -93,12 +96,14 @@ class SpringDamper(Block):
         return np.array([self.params["s0"], 0.0])
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[0] = -(p[0] * x[0] + p[1] * u[0])
         y[1] = 0.5 * p[0] * x[0] * x[0]
         y[2] = x[1]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         x[0] += u[0] * h
         x[1] += p[1] * u[0] * u[0] * h

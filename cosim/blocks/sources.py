@@ -6,6 +6,7 @@ import math
 
 from cosim.block import Block
 from cosim.blocks.registry import register_block
+from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
@@ -18,10 +19,12 @@ class Constant(Block):
     outputs = (Signal("y", size="value"),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[:] = p
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 
@@ -38,10 +41,12 @@ class Step(Block):
     outputs = (Signal("y"),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[0] = p[1] if t >= p[2] else p[0]
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
 
@@ -59,9 +64,11 @@ class Sine(Block):
     outputs = (Signal("y"),)
 
     @staticmethod
+    @kernel
     def output(t, u, x, p, y):
         y[0] = p[3] + p[0] * math.sin(2.0 * math.pi * p[1] * t + p[2])
 
     @staticmethod
+    @kernel
     def update(t, h, u, x, p):
         pass
