@@ -34,8 +34,9 @@ from cosim.engine.plan import Plan
 from cosim.errors import SimulationError
 from cosim.result import Result
 
-#: Recorded rows between two checks for NaN/Inf.
-CHECK_EVERY = 1024
+#: Recorded rows between two checks for NaN/Inf (and meterings, progress updates). The
+#: compiled loop returns to Python at each check, so this also sets its chunk length.
+CHECK_EVERY = 8192
 
 
 def _apply_event(plan: Plan, event) -> None:

@@ -399,7 +399,9 @@ class Plan:
                 np.array([w[0] for w in wires], dtype=np.intp),
                 np.array([w[1] for w in wires], dtype=np.intp), gain,
                 bool(np.all(gain == 1.0)), np.zeros(len(wires)), block.rate_ratio,
-                any(set(s.feedthrough) & live[i] for s in block.output_signals)))
+                # Only outputs someone reads make a block wait for its inputs.
+                any(set(s.feedthrough) & live[i] for s in block.output_signals
+                    if s.name in used[i])))
         for slot in self.slots:
             slot.block.bind(slot.u, slot.x, slot.p, slot.y)
             # A block may pick specialised step functions when it binds.

@@ -36,6 +36,7 @@ class _Channel:
     n: int
     start: int  # offset of the first value in the block's u or y view
     names: frozenset = frozenset()
+    elements: tuple = ()  # the signal each value belongs to
     buffer: np.ndarray | None = None
     ptr: object = None
 
@@ -224,6 +225,11 @@ class FmuBlock(Block):
                        if ch.kind == "Real" or ch.names & self.live_outputs]
         # Inputs nobody drives keep their start values: set once, not every step.
         self._inputs_change = bool(self.live_inputs)
+        # Outputs that nobody reads, or that depend on no driven input, need no inputs
+        # set before they are read; that would only make the FMU evaluate again.
+        self._inputs_feed_outputs = any(set(sig.feedthrough) & self.live_inputs
+                                        for sig in self.output_signals
+                                        if sig.name in self.live_outputs)
         self._y = y
         if self.fmi_type == "CoSimulation" and not self._inputs_change:
             self.update = self._step_only
@@ -254,6 +260,11 @@ class FmuBlock(Block):
         return self._inputs_change
 
     @property
+    def inputs_feed_outputs(self) -> bool:
+        """Whether an output depends directly on a driven input (set inputs before reading)."""
+        return self._inputs_feed_outputs
+
+    @property
     def model_exchange(self) -> bool:
         return self.fmi_type == "ModelExchange"
 
@@ -265,7 +276,8 @@ class FmuBlock(Block):
             if not vs:
                 continue
             ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
-                          names=frozenset(self.element_of[v.name][0] for v in vs))
+                          names=frozenset(self.element_of[v.name][0] for v in vs),
+                          elements=tuple(self.element_of[v.name][0] for v in vs))
             if kind == "Real":
                 ch.ptr = pointer(view[offset:offset + len(vs)])
             else:
@@ -306,10 +318,10 @@ class FmuBlock(Block):
             write(ch.vrs, ch.n, ch.ptr)
 
     def output(self, t, u, x, p, y) -> None:
-        """Set the inputs, then read the outputs at time ``t`` [s]."""
+        """Set the inputs the outputs depend on, then read the outputs at time ``t`` [s]."""
         if self._model_exchange:
             self.instance.prepare_output(t, self._x_ptr)
-        if self._inputs_change:
+        if self._inputs_feed_outputs:
             self._set_inputs()
         for read, ch in self._reads:
             read(ch.vrs, ch.n, ch.ptr)

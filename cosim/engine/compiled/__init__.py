@@ -16,8 +16,9 @@ import numba
 import numpy as np
 
 from cosim.engine.compiled.cache import load_loop
-from cosim.engine.compiled.codegen import CHECK_EVERY, NotCompilable, generate
+from cosim.engine.compiled.codegen import NotCompilable, generate
 from cosim.engine.compiled.fmi_calls import FUNCTIONS
+from cosim.engine.loop import CHECK_EVERY
 from cosim.engine.observers import make_observers
 from cosim.errors import SimulationError
 from cosim.result import Result
@@ -68,10 +69,19 @@ class CompiledLoop:
     def chunk(self, n: int, n_end: int, checked: int) -> int:
         """Run steps from ``n`` until ``n_end``, a check of the recording, or the end."""
         code = self.function(*self._args(n, n_end, checked))
+        self.sync()
+        return code
+
+    def sync(self) -> int:
+        """Take the recorders' row counts from the loop; return the step it reached.
+
+        Also called after an interruption, which Python may raise right after a
+        chunk returns, before ``chunk`` has read them.
+        """
         self.recorder.rows = int(self.rows[0])
         if self.store is not self.recorder:
             self.store.rows = int(self.rows[1])
-        return code
+        return int(self.cursor[4])
 
 
 def prepare(plan, profile: bool = False) -> CompiledLoop:
@@ -126,6 +136,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
                     bar.show(times[n - 1])
         _check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
+        n = loop.sync()
         status = "interrupted"
         error = SimulationError("interrupted by the user (Ctrl-C)", _running(plan, cursor,
                                 current), float(times[_at(cursor, n)]), _at(cursor, n))
@@ -143,6 +154,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
                                 at)
         error.__cause__ = exc
     except Exception as exc:  # a kernel raised: stop cleanly, say where
+        n = loop.sync()
         status = "failed"
         at = _at(cursor, n)
         error = SimulationError(f"{type(exc).__name__}: {exc}",

@@ -24,11 +24,10 @@ import numpy as np
 
 from cosim.engine.compiled.fmi_calls import FmuLowering
 from cosim.engine.compiled.native import NativeLowering
+from cosim.engine.loop import CHECK_EVERY
 from cosim.engine.passes import plan_passes
 from cosim.kernel import is_kernel
 
-#: Recorded rows between two checks for NaN/Inf (the Python loop's figure).
-CHECK_EVERY = 1024
 
 
 class NotCompilable(Exception):

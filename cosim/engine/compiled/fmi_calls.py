@@ -90,15 +90,32 @@ class FmuLowering:
         y_at = _offset(block.bound_outputs, s)
         self.writes = [self._channel(f"W{i}_{j}", ch, u_at)
                        for j, ch in enumerate(block.input_channels)]
-        self.reads = [self._channel(f"R{i}_{j}", ch, y_at)
+        self.reads = [self._read_channel(f"R{i}_{j}", ch, y_at, block.live_outputs)
                       for j, ch in enumerate(block.output_channels)]
         self.inputs_change = block.inputs_change
+        self.inputs_feed_outputs = block.inputs_feed_outputs
 
     def _channel(self, name: str, ch, at: int) -> tuple:
         self.args[name + "_vr"] = np.frombuffer(ch.vrs, dtype=np.uint32).copy()
         if ch.buffer is not None:
             self.args[name + "_buf"] = ch.buffer
-        return name, ch.kind, ch.n, at + ch.start, ch.buffer is not None
+        return name, ch.kind, ch.n, at + ch.start, ch.buffer is not None, None
+
+    def _read_channel(self, name: str, ch, at: int, live) -> tuple:
+        """Like ``_channel``, reading only the outputs that something reads.
+
+        The Python loop reads a whole Real channel straight into plan memory; here
+        the unread values (which nobody sees) are skipped and the read ones
+        scattered to their places.
+        """
+        keep = [k for k, sig in enumerate(ch.elements) if sig in live]
+        if ch.kind != "Real" or len(keep) == ch.n:
+            return self._channel(name, ch, at)
+        vrs = np.frombuffer(ch.vrs, dtype=np.uint32)[keep].copy()
+        self.args[name + "_vr"] = vrs
+        self.args[name + "_buf"] = np.zeros(len(keep))
+        self.args[name + "_to"] = np.array([at + ch.start + k for k in keep], dtype=np.int64)
+        return name, ch.kind, len(keep), at + ch.start, True, name + "_to"
 
     # ----------------------------------------------------------------- code
     def _call(self, function: str, *args: str) -> list[str]:
@@ -111,7 +128,7 @@ class FmuLowering:
                 f"    return 1"]
 
     def _values(self, verb: str, channel: tuple) -> list[str]:
-        name, kind, n, at, buffered = channel
+        name, kind, n, at, buffered, scatter = channel
         fn = f"F{self.i}_{verb}{kind}"
         lines = []
         if buffered and verb == "set":
@@ -123,17 +140,18 @@ class FmuLowering:
         extra = (f", {n}",) if self.version == 3 else ()
         lines += self._call(fn, f"{name}_vr.ctypes.data", str(n), values + "".join(extra))
         if buffered and verb == "get":
+            where = f"{scatter}[q]" if scatter else f"{at} + q"
             lines += [f"for q in range({n}):",
-                      f"    s[{at} + q] = {name}_buf[q]"]
+                      f"    s[{where}] = {name}_buf[q]"]
         return lines
 
     def output(self, t: str) -> list[str]:
-        """Set the inputs (when something drives them), then read the outputs.
+        """Set the inputs the outputs depend on (if driven), then read the outputs.
 
         A co-simulation FMU's outputs are those of its last step: ``t`` is not passed.
         """
         lines = []
-        if self.inputs_change:
+        if self.inputs_feed_outputs:
             for ch in self.writes:
                 lines += self._values("set", ch)
         for ch in self.reads:
@@ -160,7 +178,8 @@ class FmuLowering:
 
     def key(self) -> str:
         """What of this FMU shapes the generated code (not its addresses)."""
-        return f"fmi{self.version}:{self.inputs_change}:{self.writes}:{self.reads}"
+        return (f"fmi{self.version}:{self.inputs_change}:{self.inputs_feed_outputs}:"
+                f"{self.writes}:{self.reads}")
 
 
 def _offset(view: np.ndarray, base: np.ndarray) -> int:
