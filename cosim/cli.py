@@ -37,17 +37,26 @@ def _prepare_out(out: Path, force: bool) -> None:
                                    suggestion="choose another --out or pass --force"))
 
 
+def _print_time_shares(seconds: dict) -> None:
+    total = sum(seconds.values()) or 1.0
+    print("time per block (compiled loop, profiled):")
+    for name, s in sorted(seconds.items(), key=lambda kv: -kv[1]):
+        print(f"  {name:<24} {s:9.4f} s  {100 * s / total:5.1f} %")
+
+
 def cmd_run(args) -> int:
     from cosim.diagram.load import load
     diagram = load(args.diagram, _overrides(args.set))
     out = Path(args.out) if args.out else _default_out(Path(args.diagram))
     _prepare_out(out, args.force)
     result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
-                         engine=args.engine, progress=not args.quiet)
+                         engine=args.engine, profile=args.profile, progress=not args.quiet)
     result.save(out, "csv" if args.csv else "parquet")
     print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
           f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
           f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
+    if result.block_seconds:
+        _print_time_shares(result.block_seconds)
     passed = True
     if result.record_every == 1:
         report = _audit_and_report(out, result.audit(), result.df, result.run_info(),
@@ -147,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--engine", choices=["auto", "compiled", "python"],
                      help="which loop runs the diagram (default: the diagram's engine:, "
                      "else auto: compiled when every block can be)")
+    run.add_argument("--profile", action="store_true",
+                     help="time every block in the compiled loop and print the shares")
     run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
     run.add_argument("--no-report", action="store_true",
                      help="write audit.json but not report.md / report.html")
