@@ -83,8 +83,7 @@ def _compile(plan, engine: str, profile: bool):
                                         "use engine: auto to fall back to the Python "
                                         "loop")) from None
         return None, reason
-    how = "machine code from the cache" if loop.cached else "compiled now"
-    return loop, f"{how}, {loop.compile_time:.2f} s"
+    return loop, f"{loop.origin}, {loop.compile_time:.2f} s"
 
 
 def _problem(plan, message: str, suggestion: str) -> Problem:

@@ -13,6 +13,7 @@ port. Both do only array work per step: no allocation, no dicts, no pandas.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 class SplitTake:
@@ -129,7 +130,8 @@ class PowerMeter:
 
     The meter reads the port signals from a :class:`Recorder` that samples
     every base step (the run's own recorder when it is not decimated) and sums
-    them a chunk at a time, vectorised: it costs nothing per step.
+    them a chunk at a time, in compiled code and in a fixed order (so both loops
+    get the same bits): it costs nothing per step.
 
     Parameters
     ----------
@@ -149,12 +151,9 @@ class PowerMeter:
             if ports else np.zeros(0, np.intp)
         self.moving = np.array([column[int(i)] for i in np.concatenate(moving)],
                                dtype=np.intp) if ports else np.zeros(0, np.intp)
-        # Summing matrix: row k adds the signed element products of port k, times h / 2.
-        self._sum = np.zeros((len(ports), self.held.size))
-        col = 0
-        for k, p in enumerate(ports):
-            self._sum[k, col:col + p.effort.size] = p.sign * h * 0.5
-            col += p.effort.size
+        # Port k owns elements bounds[k]:bounds[k+1] of held/moving; its factor is sign h / 2.
+        self.bounds = np.cumsum([0] + [p.effort.size for p in ports]).astype(np.intp)
+        self.factor = np.array([p.sign * h * 0.5 for p in ports])
         self.energy = np.zeros(len(ports))  # [J]
         self.done = 0  # samples whose following interval is summed
 
@@ -166,12 +165,9 @@ class PowerMeter:
         """Sum the intervals between samples ``done`` and ``rows - 1`` of the store."""
         if rows - self.done < 2 or not self.active:
             return
-        data = self.store.data
-        first, last = self.done, rows - 1
-        held = data[first:last][:, self.held]
-        moving = data[first:last + 1][:, self.moving]
-        products = held * (moving[:-1] + moving[1:])
-        self.energy += self._sum @ products.sum(axis=0)
+        last = rows - 1
+        _meter(self.store.data, self.done, last, self.held, self.moving, self.bounds,
+               self.factor, self.energy)
         self.done = last
 
 
@@ -187,3 +183,16 @@ def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
     if plan.record_every > 1 and plan.meter_index.size:
         store = Recorder(plan.meter_index, ny, plan.n_steps, 1)
     return recorder, store, PowerMeter(plan.layout.ports, store, plan.base_step)
+
+
+@njit(cache=True)
+def _meter(data, first, last, held, moving, bounds, factor, energy):
+    """energy[k] += factor[k] * sum over rows first..last-1 of port k's held input times
+    the sum of its output at that row and the next."""
+    acc = np.zeros(energy.size)
+    for r in range(first, last):  # rows outside: the data is read once, in order
+        for k in range(energy.size):
+            for e in range(bounds[k], bounds[k + 1]):
+                acc[k] += data[r, held[e]] * (data[r, moving[e]] + data[r + 1, moving[e]])
+    for k in range(energy.size):
+        energy[k] += factor[k] * acc[k]

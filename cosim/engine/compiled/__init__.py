@@ -33,8 +33,11 @@ class CompiledLoop:
     ----------
     compile_time : float
         Seconds spent generating, compiling or loading the loop from the cache.
+    origin : str
+        Where the machine code came from: ``"compiled now"``, ``"machine code from
+        the cache"`` (on disk) or ``"compiled earlier in this process"``.
     cached : bool
-        Whether the machine code came from the cache.
+        Whether it was not compiled now.
     profile : ndarray or None
         With profiling, the time spent in each slot's calls, then in the whole loop [ns].
     """
@@ -53,12 +56,17 @@ class CompiledLoop:
         self.extra = [loop.args[name] for name in loop.arg_names[10:]]
         module = load_loop(loop.source, loop.key, loop.globals)
         self.function = module.run_chunk
-        hits = self.function.stats.cache_hits.copy() if hasattr(self.function, "stats") \
-            else None
+        known = len(self.function.overloads)
+        hits = sum(self.function.stats.cache_hits.values())
         types = [numba.typeof(v) for v in self._args(0, 0, 0)]
         self.function.compile(tuple(types))
-        self.cached = bool(hits is not None and
-                           sum(self.function.stats.cache_hits.values()) > sum(hits.values()))
+        if len(self.function.overloads) == known:
+            self.origin = "compiled earlier in this process"
+        elif sum(self.function.stats.cache_hits.values()) > hits:
+            self.origin = "machine code from the cache"
+        else:
+            self.origin = "compiled now"
+        self.cached = self.origin != "compiled now"
         self.compile_time = _time.perf_counter() - t0
 
     def _args(self, n: int, n_end: int, checked: int) -> list:

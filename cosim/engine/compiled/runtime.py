@@ -22,3 +22,27 @@ def now(clock, ts) -> float:
     """Monotonic time [ns], read through ``clock`` (CLOCK_GETTIME) into scratch ``ts``."""
     clock(CLOCK_MONOTONIC, ts.ctypes.data)
     return ts[0] * 1e9 + ts[1]
+
+
+@njit(cache=True)
+def take(s, runs, row) -> None:
+    """One phase of a recorded sample: each run (s start, column start, length)
+    copies consecutive elements of ``s`` into ``row``."""
+    for r in range(runs.shape[0]):
+        a, c = runs[r, 0], runs[r, 1]
+        for q in range(runs[r, 2]):
+            row[c + q] = s[a + q]
+
+
+@njit(cache=True)
+def gather(s, src, dst, begin, end) -> None:
+    """``s[dst] = s[src]`` over connections ``begin`` to ``end`` (unit gains)."""
+    for q in range(begin, end):
+        s[dst[q]] = s[src[q]]
+
+
+@njit(cache=True)
+def gather_scaled(s, src, dst, gain, begin, end) -> None:
+    """``s[dst] = s[src] * gain`` over connections ``begin`` to ``end``."""
+    for q in range(begin, end):
+        s[dst[q]] = s[src[q]] * gain[q]
