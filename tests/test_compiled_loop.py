@@ -204,12 +204,14 @@ def test_cosim_run_prints_which_loop_ran_and_run_json_keeps_it(tmp_path, capsys)
 
 def test_a_second_process_loads_the_loop_from_the_cache(tmp_path):
     env = dict(os.environ, COSIM_CACHE_DIR=str(tmp_path / "cache"))
-    script = ("import cosim; r = cosim.load(%r).run(engine='compiled', stop_time=0.5); "
-              "print(r.engine_note)" % str(ROOT / "diagrams" / "examples" / "oscillator.yaml"))
+    script = ("import cosim; d = cosim.load(%r)\n"
+              "for stop in (0.5, 1.0): print(d.run(engine='compiled', stop_time=stop)"
+              ".engine_note)" % str(ROOT / "diagrams" / "examples" / "oscillator.yaml"))
     notes = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
-                            text=True, check=True).stdout for _ in range(2)]
-    assert "compiled now" in notes[0]
-    assert "machine code from the cache" in notes[1]
+                            text=True, check=True).stdout.splitlines() for _ in range(2)]
+    assert "compiled now" in notes[0][0]
+    assert "compiled earlier in this process" in notes[0][1]  # another stop time, same loop
+    assert "machine code from the cache" in notes[1][0]
 
 
 LONG = """

@@ -166,7 +166,8 @@ def test_no_output_depends_directly_on_an_input(fmu):
 def test_parts_carry_the_paper_parameters():
     for name, params in ROBOTS.items():
         part = YAML(typ="safe").load(PARTS / f"lee_li_{name}.yaml")
-        assert part["parameters"] == params
+        # One RK4 substep per step: the coupling error is the held inputs', not RK4's.
+        assert part["parameters"] == {"n_substeps": 1, **params}
         assert part["energy"] == {"stored": "E_kinetic", "dissipated": "E_dissipated"}
         assert part["vectors"]["tau"] == ["tau_1", "tau_2"]
         assert part["vectors"]["v"] == ["v_x", "v_y"]
@@ -378,7 +379,8 @@ blocks:
         assert e[0] == pytest.approx(0.5 * qd0 @ mass(q0[1], p) @ qd0, rel=1e-15)
         assert np.max(np.abs(e - e[0])) < 1e-9 * e[0]
         # two instances of one FMU do not share state: each equals its own solo run
-        solo = simulate(fmu, p, stop=5.0, q0_1=q0[0], q0_2=q0[1], qd0_1=qd0[0], qd0_2=qd0[1])
+        solo = simulate(fmu, p, stop=5.0, q0_1=q0[0], q0_2=q0[1], qd0_1=qd0[0], qd0_2=qd0[1],
+                        n_substeps=1)
         for var, column in (("q_1", "q[0]"), ("q_2", "q[1]"), ("qd_1", "qd[0]"),
                             ("qd_2", "qd[1]"), ("E_kinetic", "E_kinetic")):
             np.testing.assert_array_equal(r[f"{name}.{column}"], solo[var])
