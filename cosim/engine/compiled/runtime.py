@@ -24,7 +24,7 @@ def now(clock, ts) -> float:
     return ts[0] * 1e9 + ts[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def take(s, runs, row) -> None:
     """One phase of a recorded sample: each run (s start, column start, length)
     copies consecutive elements of ``s`` into ``row``."""
@@ -34,14 +34,14 @@ def take(s, runs, row) -> None:
             row[c + q] = s[a + q]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gather(s, src, dst, begin, end) -> None:
     """``s[dst] = s[src]`` over connections ``begin`` to ``end`` (unit gains)."""
     for q in range(begin, end):
         s[dst[q]] = s[src[q]]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gather_scaled(s, src, dst, gain, begin, end) -> None:
     """``s[dst] = s[src] * gain`` over connections ``begin`` to ``end``."""
     for q in range(begin, end):
