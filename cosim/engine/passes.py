@@ -18,7 +18,9 @@ Sampling pass (``sampling``)
 Update pass (``update``)
     ``(slot, ratio, gathers, refresh)``: under Gauss-Seidel a continuous-time
     block re-gathers just before its update, and a base-rate block publishes
-    its new outputs at once (``refresh``).
+    its new outputs at once (``refresh``) - unless the next output pass computes
+    them again anyway and no block updated after it re-gathers them, when
+    nobody could see the published values.
 """
 
 from __future__ import annotations
@@ -48,6 +50,23 @@ def plan_passes(plan) -> Passes:
     regathers = [not jacobi and not slots[i].block.discrete_time for i in order]
     sampling = [(i, slots[i].ratio) for i, again in zip(order, regathers)
                 if slots[i].src.size and not again]
-    update = [(i, slots[i].ratio, again and slots[i].src.size > 0,
-               not jacobi and slots[i].ratio == 1) for i, again in zip(order, regathers)]
+    update = []
+    for k, (i, again) in enumerate(zip(order, regathers)):
+        refresh = not jacobi and slots[i].ratio == 1 and \
+            not (_recomputed(slots[i]) and not _read_later(plan, i, order[k + 1:], regathers[k + 1:]))
+        update.append((i, slots[i].ratio, again and slots[i].src.size > 0, refresh))
     return Passes(first, output, sampling, update)
+
+
+def _recomputed(slot) -> bool:
+    """Whether the next output pass computes the block's outputs again (Gauss-Seidel)."""
+    return slot.ratio == 1 and slot.src.size > 0 and slot.feedthrough
+
+
+def _read_later(plan, i: int, later: list[int], regathers: list[bool]) -> bool:
+    """Whether a block updated after block ``i`` re-gathers one of its outputs."""
+    y = plan.slots[i].y
+    begin = (y.__array_interface__["data"][0] - plan.s.__array_interface__["data"][0]) // 8
+    end = begin + y.size
+    return any(again and ((plan.slots[j].src >= begin) & (plan.slots[j].src < end)).any()
+               for j, again in zip(later, regathers))
