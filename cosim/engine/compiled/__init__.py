@@ -51,7 +51,7 @@ class CompiledLoop:
         loop = generate(plan, self.recorders, profile)
         self.profile = loop.args.get("prof")
         self.rows = np.zeros(2, dtype=np.int64)
-        self.cursor = np.zeros(5, dtype=np.int64)
+        self.cursor = np.zeros(6, dtype=np.int64)
         self.times = np.ascontiguousarray(plan.times)
         self.extra = [loop.args[name] for name in loop.arg_names[10:]]
         module = load_loop(loop.source, loop.key, loop.globals)
@@ -137,12 +137,14 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
             if code == 2:
                 break
             if recorder.rows - checked >= CHECK_EVERY:
-                _check_finite(plan, recorder, checked)
+                if cursor[5]:  # else the search would find nothing
+                    _check_finite(plan, recorder, checked)
                 checked = recorder.rows
                 meter.consume(store.rows)
                 if bar is not None:
                     bar.show(times[n - 1])
-        _check_finite(plan, recorder, checked)
+        if cursor[5]:
+            _check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
         n = loop.sync()
         status = "interrupted"

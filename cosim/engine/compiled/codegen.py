@@ -13,7 +13,8 @@ instance handles) is an argument. It returns
 ``2`` the last sample at the stop time is recorded.
 
 ``cursor[0]`` and ``cursor[1]`` always hold the running block and the step
-whose time it computes, so any fault can be located.
+whose time it computes, so any fault can be located; ``cursor[5]`` becomes 1
+when a NaN or Inf is recorded, so that Python searches the recording only then.
 """
 
 from __future__ import annotations
@@ -135,7 +136,9 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
     def record(phase: str) -> list[str]:
         out = []
         for k, rec in enumerate(recorders):
-            body = [f"take(s, rec{k}_{phase}, rec{k}[rows[{k}]])"]
+            call = f"take(s, rec{k}_{phase}, rec{k}[rows[{k}]])"
+            # cursor[5]: a non-finite value reached the run's recording since the last check
+            body = [f"if {call}:", "    cursor[5] = 1"] if k == 0 else [call]
             if phase == "i":
                 body.append(f"rows[{k}] += 1")
             w = _Writer()

@@ -25,13 +25,18 @@ def now(clock, ts) -> float:
 
 
 @njit(cache=True, inline="always")
-def take(s, runs, row) -> None:
+def take(s, runs, row) -> bool:
     """One phase of a recorded sample: each run (s start, column start, length)
-    copies consecutive elements of ``s`` into ``row``."""
+    copies consecutive elements of ``s`` into ``row``. Returns whether a copied
+    value is NaN or infinite."""
+    bad = False
     for r in range(runs.shape[0]):
         a, c = runs[r, 0], runs[r, 1]
         for q in range(runs[r, 2]):
-            row[c + q] = s[a + q]
+            v = s[a + q]
+            row[c + q] = v
+            bad |= (v - v) != 0.0  # NaN for NaN and +-inf only
+    return bad
 
 
 @njit(cache=True, inline="always")
