@@ -50,8 +50,9 @@ COMMON_DIR = REPO_ROOT / "fmus" / "common"
 COMMON_SOURCES = ("cosim_core.c",)
 SKELETONS = {"2.0": "fmi2_cosim.c", "3.0": "fmi3_cosim.c"}
 #: Compiler flags (part of the cache hash). ``-ffp-contract=off`` keeps
-#: floating point results identical across machines and FMI versions.
-CFLAGS = ("-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off",
+#: floating point results identical across machines and FMI versions; ``-flto``
+#: inlines the model's equations into the shared core, which IEEE rounding allows.
+CFLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-std=c99", "-ffp-contract=off",
           "-fvisibility=hidden", "-Wall", "-Wextra")
 LIBS = ("-lm",)
 #: Bump when the packaging changes, to invalidate cached FMUs.

@@ -197,6 +197,15 @@ static void kinematics(const double *r, double j[4], double *p)
     }
 }
 
+/* Coulomb friction torque, smoothed: c tanh(w / eps). Without Coulomb friction
+   (c = 0, the usual case) tanh is not evaluated: it was 8 % of the arm's
+   instructions. The torque is then +0 where c tanh gave +-0, which leaves every
+   sum it enters unchanged but for the sign of a zero. */
+static double coulomb(double c, double w, double eps)
+{
+    return c == 0.0 ? 0.0 : c * tanh(w / eps);
+}
+
 static int derivatives(cosim_vars *v)
 {
     double *r = v->r;
@@ -209,8 +218,8 @@ static int derivatives(cosim_vars *v)
     double cqd2 = -h * w1 * w1;                       /* (C qd)_2 */
     double f1, f2, j[4], vx, vy, rhs1, rhs2, det;
     if (check_friction(v)) return 1;
-    f1 = r[R_VISCOUS_1] * w1 + r[R_COULOMB_1] * tanh(w1 / r[R_V_EPS]);
-    f2 = r[R_VISCOUS_2] * w2 + r[R_COULOMB_2] * tanh(w2 / r[R_V_EPS]);
+    f1 = r[R_VISCOUS_1] * w1 + coulomb(r[R_COULOMB_1], w1, r[R_V_EPS]);
+    f2 = r[R_VISCOUS_2] * w2 + coulomb(r[R_COULOMB_2], w2, r[R_V_EPS]);
     kinematics(r, j, NULL);
     vx = j[0] * w1 + j[1] * w2;
     vy = j[2] * w1 + j[3] * w2;
