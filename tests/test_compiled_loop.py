@@ -252,3 +252,21 @@ print(r.status, r.engine, r.error.block, r.data.shape[0], r.steps, flush=True)
     # Stopped between two chunks of 8192 samples, every sample taken so far kept.
     assert 0 < int(steps) < 20_000_000
     assert int(rows) == -(-int(steps) // 1000)
+
+
+def test_outputs_nobody_reads_are_not_read_and_the_rest_is_unchanged(msd_path):
+    """b's outputs go nowhere: the compiled loop skips reading them; a is unaffected."""
+    text = f"""
+time: {{start: 0.0, stop: 1.0, step: 0.001}}
+algorithm: jacobi
+blocks:
+  a: {{fmu: {msd_path}, parameters: {{x0: 0.1, n_substeps: 1}}}}
+  b: {{fmu: {msd_path}, parameters: {{n_substeps: 1}}}}
+connections:
+  - {{from: a.x, to: b.F, check_units: false}}
+record: RECORD
+"""
+    slow, fast = both(text.replace("RECORD", "[a.x]"))
+    assert_same_bits(slow, fast)
+    full = cosim.loads(text.replace("RECORD", "all")).run(engine="compiled")
+    assert np.array_equal(full["a.x"], fast["a.x"])

@@ -6,8 +6,8 @@ Jacobi coupling (what both peers do), A.x, A.v, B.x and B.v recorded at every
 step by cosim. First the trajectories are checked against each other; then
 each runner is timed, stepping only (setup apart; cosim's compile time
 excluded), median of ``--repeat`` runs after a warm-up. The ratio is cosim's
-compiled loop against the faster peer *without* recording (the strictest
-comparison: cosim records, the peer does not).
+compiled loop against the faster peer, both without recording (the same
+work); cosim recording against the peer not recording is printed too.
 
 ``--substeps 1`` (the default) makes the FMUs do one RK4 step per
 communication step so that the figures measure the engines rather than the
@@ -61,6 +61,8 @@ def main() -> None:
                                           max_difference(out, ours).values()))
 
     cases = [("cosim compiled loop, recording", run_cosim, {"engine": "compiled"}),
+             ("cosim compiled loop, no recording", run_cosim,
+              {"engine": "compiled", "record": False}),
              ("cosim python loop, recording", run_cosim, {"engine": "python"}),
              ("libcosimpy, no recording", run_libcosimpy, {"record": False}),
              ("libcosimpy, time-series observer", run_libcosimpy, {"record": True}),
@@ -76,8 +78,10 @@ def main() -> None:
         us[label] = statistics.median(r.step_seconds for r in runs) / n * 1e6
         print(f"  {label:34s}: {us[label]:7.3f} us/step  (threads {runs[-1].info['threads']})")
     fastest = min(("libcosimpy, no recording", "ecospy, no recording"), key=us.get)
-    print(f"  ratio compiled / {fastest}: "
-          f"{us['cosim compiled loop, recording'] / us[fastest]:.3f}  (target <= 0.25)")
+    print(f"  ratio compiled / {fastest}, both without recording: "
+          f"{us['cosim compiled loop, no recording'] / us[fastest]:.3f}  (target <= 0.25)")
+    print(f"  ratio compiled recording / {fastest}: "
+          f"{us['cosim compiled loop, recording'] / us[fastest]:.3f}")
 
 
 if __name__ == "__main__":

@@ -92,6 +92,7 @@ class FmuLowering:
                        for j, ch in enumerate(block.input_channels)]
         self.reads = [self._read_channel(f"R{i}_{j}", ch, y_at, block.live_outputs)
                       for j, ch in enumerate(block.output_channels)]
+        self.reads = [ch for ch in self.reads if ch is not None]
         self.inputs_change = block.inputs_change
         self.inputs_feed_outputs = block.inputs_feed_outputs
 
@@ -101,7 +102,7 @@ class FmuLowering:
             self.args[name + "_buf"] = ch.buffer
         return name, ch.kind, ch.n, at + ch.start, ch.buffer is not None, None
 
-    def _read_channel(self, name: str, ch, at: int, live) -> tuple:
+    def _read_channel(self, name: str, ch, at: int, live) -> tuple | None:
         """Like ``_channel``, reading only the outputs that something reads.
 
         The Python loop reads a whole Real channel straight into plan memory; here
@@ -111,6 +112,8 @@ class FmuLowering:
         keep = [k for k, sig in enumerate(ch.elements) if sig in live]
         if ch.kind != "Real" or len(keep) == ch.n:
             return self._channel(name, ch, at)
+        if not keep:  # nobody reads this block's Real outputs
+            return None
         vrs = np.frombuffer(ch.vrs, dtype=np.uint32)[keep].copy()
         self.args[name + "_vr"] = vrs
         self.args[name + "_buf"] = np.zeros(len(keep))
