@@ -102,6 +102,39 @@ events:
     assert np.ptp(fast["b.x"]) > 1e-3  # the chain really moved b
 
 
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_model_exchange_fmus_integrated_in_the_compiled_loop_give_the_same_bits(msd_path,
+                                                                             substeps):
+    slow, fast = both(f"""
+time: {{start: 0.0, stop: 2.0, step: 0.001}}
+blocks:
+  plant: {{fmu: {msd_path}, fmi_type: ModelExchange, substeps: {substeps},
+          parameters: {{x0: 0.1, k: 80.0, c: 0.4}}}}
+  held: {{fmu: {msd_path}, fmi_type: ModelExchange, step: 0.004,
+         parameters: {{x0: 0.1, clamp_to_rest: true}}}}
+  push: {{type: Sine, parameters: {{amplitude: 0.5}}}}
+connections:
+  - {{from: push.y, to: plant.F}}
+events:
+  - {{at: 0.5, block: plant, parameter: c, value: 1.0}}
+""")
+    assert_same_bits(slow, fast)
+    assert np.all(fast["held.x"] == 0.1) and np.ptp(fast["plant.x"]) > 0.1
+
+
+def test_a_model_exchange_error_inside_the_compiled_loop_is_the_same_located_error(msd_path):
+    slow, fast = both(f"""
+time: {{start: 0, stop: 1, step: 0.01}}
+blocks:
+  plant: {{fmu: {msd_path}, fmi_type: ModelExchange}}
+events:
+  - {{at: 0.3, block: plant, parameter: m, value: 0.0}}
+""")
+    assert fast.status == "failed" and str(fast.error) == str(slow.error)
+    assert fast.error.block == "plant" and "fmi2" in str(fast.error)
+    assert_same_bits(slow, fast)
+
+
 def test_native_blocks_multi_rate_groups_and_gains_give_the_same_bits():
     slow, fast = both("""
 time: {start: 0.0, stop: 3.0, step: 0.0005}

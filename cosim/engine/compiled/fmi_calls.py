@@ -21,6 +21,9 @@ from ctypes import CFUNCTYPE, c_bool, c_double, c_int, c_size_t
 
 import numpy as np
 
+from cosim.engine.compiled.model_exchange import FUNCTIONS as ME_FUNCTIONS
+from cosim.engine.compiled.model_exchange import me_arguments
+
 #: fmi2{Get,Set}{Real,Integer,Boolean}(c, vr*, n, values*)
 FMI2_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t)
 #: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
@@ -38,7 +41,10 @@ _TYPE_NAMES = {2: {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"},
 #: Names of the FMI functions the loop can report as failed; the loop reports the index.
 FUNCTIONS = tuple(f"fmi{v}{verb}{t}" for v in (2, 3) for t in _TYPE_NAMES[v].values()
                   for verb in ("Set", "Get")) + (
-    "fmi2DoStep", "fmi3DoStep", "fmi3DoStep (terminateSimulation)")
+    "fmi2DoStep", "fmi3DoStep", "fmi3DoStep (terminateSimulation)") + tuple(
+    name for name, _ in ME_FUNCTIONS) + ("fmi2NewDiscreteStates (terminateSimulation)",)
+#: Where the codes of the model-exchange helpers (0, 1, ...) start in FUNCTIONS.
+ME_BASE = FUNCTIONS.index(ME_FUNCTIONS[0][0])
 
 
 def function_code(name: str) -> int:
@@ -59,11 +65,11 @@ class FmuLowering:
         Slot index (names in the generated code carry it).
     slot : Slot
         The FMU block's slot, after ``bind``.
-    s : ndarray
-        The plan's signal vector (for offsets).
+    s, x : ndarray
+        The plan's signal and state vectors (for offsets).
     """
 
-    def __init__(self, i: int, slot, s: np.ndarray):
+    def __init__(self, i: int, slot, s: np.ndarray, x: np.ndarray):
         block = slot.block
         self.i = i
         inst = block.instance
@@ -80,9 +86,18 @@ class FmuLowering:
                 arg = f"F{i}_{verb.lower()}{kind}"
                 self.args[arg] = values(_address(getattr(dll, name)))
                 self.functions[arg] = name
-        step = FMI3_DO_STEP if self.version == 3 else FMI2_DO_STEP
-        self.args[f"F{i}_doStep"] = step(_address(getattr(dll, f"{prefix}DoStep")))
-        self.functions[f"F{i}_doStep"] = f"{prefix}DoStep"
+        self.model_exchange = block.model_exchange
+        if self.model_exchange:  # integrated by cosim's RK4, as in the Python loop
+            me = me_arguments(inst)
+            self.substeps = me.pop("substeps")
+            self.args.update({f"M{i}_{name}": value for name, value in me.items()})
+            at = _offset(slot.x, x)
+            self.views = [f"x{i} = x[{at}:{at + slot.x.size}]"]
+        else:
+            self.views = []
+            step = FMI3_DO_STEP if self.version == 3 else FMI2_DO_STEP
+            self.args[f"F{i}_doStep"] = step(_address(getattr(dll, f"{prefix}DoStep")))
+            self.functions[f"F{i}_doStep"] = f"{prefix}DoStep"
         if self.version == 3:  # eventHandlingNeeded, terminateSimulation, earlyReturn
             self.args[f"B{i}"] = np.zeros(3, dtype=np.bool_)
             self.args[f"T{i}"] = np.zeros(1)  # lastSuccessfulTime
@@ -121,6 +136,17 @@ class FmuLowering:
         return name, ch.kind, len(keep), at + ch.start, True, name + "_to"
 
     # ----------------------------------------------------------------- code
+    def setup(self) -> list[str]:
+        """The state view of a model-exchange FMU."""
+        return self.views
+
+    def _me_call(self, call: str) -> list[str]:
+        return [f"code, st = {call}",
+                "if code >= 0:",
+                f"    cursor[2] = {ME_BASE} + code",
+                "    cursor[3] = st",
+                "    return 1"]
+
     def _call(self, function: str, *args: str) -> list[str]:
         i = self.i
         code = function_code(self.functions[function])
@@ -153,7 +179,9 @@ class FmuLowering:
 
         A co-simulation FMU's outputs are those of its last step: ``t`` is not passed.
         """
-        lines = []
+        i = self.i
+        lines = self._me_call(f"me_prepare(M{i}_f, c{i}, {t}, x{i})") \
+            if self.model_exchange else []
         if self.inputs_feed_outputs:
             for ch in self.writes:
                 lines += self._values("set", ch)
@@ -168,7 +196,11 @@ class FmuLowering:
         if self.inputs_change:
             for ch in self.writes:
                 lines += self._values("set", ch)
-        if self.version == 3:
+        if self.model_exchange:
+            lines += self._me_call(
+                f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, M{i}_k, M{i}_xs, M{i}_z, "
+                f"M{i}_z_old, M{i}_info, M{i}_next_event, M{i}_flags, {self.substeps})")
+        elif self.version == 3:
             lines += self._call(f"F{i}_doStep", t, h, "True", f"B{i}.ctypes.data",
                                 f"B{i}.ctypes.data + 1", f"B{i}.ctypes.data + 2",
                                 f"T{i}.ctypes.data")
@@ -181,7 +213,8 @@ class FmuLowering:
 
     def key(self) -> str:
         """What of this FMU shapes the generated code (not its addresses)."""
-        return (f"fmi{self.version}:{self.inputs_change}:{self.inputs_feed_outputs}:"
+        me = f"me{self.substeps}" if self.model_exchange else "cs"
+        return (f"fmi{self.version}:{me}:{self.inputs_change}:{self.inputs_feed_outputs}:"
                 f"{self.writes}:{self.reads}")
 
 
