@@ -27,6 +27,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from cosim.engine.views import offset_in
+
 
 @dataclass(frozen=True)
 class Passes:
@@ -66,7 +68,7 @@ def _recomputed(slot) -> bool:
 def _read_later(plan, i: int, later: list[int], regathers: list[bool]) -> bool:
     """Whether a block updated after block ``i`` re-gathers one of its outputs."""
     y = plan.slots[i].y
-    begin = (y.__array_interface__["data"][0] - plan.s.__array_interface__["data"][0]) // 8
+    begin = offset_in(y, plan.s)
     end = begin + y.size
     return any(again and ((plan.slots[j].src >= begin) & (plan.slots[j].src < end)).any()
                for j, again in zip(later, regathers))

@@ -36,8 +36,6 @@ class CompiledLoop:
     origin : str
         Where the machine code came from: ``"compiled now"``, ``"machine code from
         the cache"`` (on disk) or ``"compiled earlier in this process"``.
-    cached : bool
-        Whether it was not compiled now.
     profile : ndarray or None
         With profiling, the time spent in each slot's calls, then in the whole loop [ns].
     """
@@ -66,7 +64,6 @@ class CompiledLoop:
             self.origin = "machine code from the cache"
         else:
             self.origin = "compiled now"
-        self.cached = self.origin != "compiled now"
         self.compile_time = _time.perf_counter() - t0
 
     def _args(self, n: int, n_end: int, checked: int) -> list:

@@ -23,6 +23,7 @@ import numpy as np
 
 from cosim.engine.compiled.model_exchange import FUNCTIONS as ME_FUNCTIONS
 from cosim.engine.compiled.model_exchange import me_arguments
+from cosim.engine.views import offset_in
 
 #: fmi2{Get,Set}{Real,Integer,Boolean}(c, vr*, n, values*)
 FMI2_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t)
@@ -57,7 +58,7 @@ def _address(function) -> int:
 
 
 class FmuLowering:
-    """Code and arguments that drive one co-simulation FMU from the compiled loop.
+    """Code and arguments that drive one FMU (co-simulation or model exchange) from the loop.
 
     Parameters
     ----------
@@ -91,7 +92,7 @@ class FmuLowering:
             me = me_arguments(inst)
             self.substeps = me.pop("substeps")
             self.args.update({f"M{i}_{name}": value for name, value in me.items()})
-            at = _offset(slot.x, x)
+            at = offset_in(slot.x, x)
             self.views = [f"x{i} = x[{at}:{at + slot.x.size}]"]
         else:
             self.views = []
@@ -101,8 +102,8 @@ class FmuLowering:
         if self.version == 3:  # eventHandlingNeeded, terminateSimulation, earlyReturn
             self.args[f"B{i}"] = np.zeros(3, dtype=np.bool_)
             self.args[f"T{i}"] = np.zeros(1)  # lastSuccessfulTime
-        u_at = _offset(block.bound_inputs, s)
-        y_at = _offset(block.bound_outputs, s)
+        u_at = offset_in(block.bound_inputs, s)
+        y_at = offset_in(block.bound_outputs, s)
         self.writes = [self._channel(f"W{i}_{j}", ch, u_at)
                        for j, ch in enumerate(block.input_channels)]
         self.reads = [self._read_channel(f"R{i}_{j}", ch, y_at, block.live_outputs)
@@ -217,9 +218,3 @@ class FmuLowering:
         return (f"fmi{self.version}:{me}:{self.inputs_change}:{self.inputs_feed_outputs}:"
                 f"{self.writes}:{self.reads}")
 
-
-def _offset(view: np.ndarray, base: np.ndarray) -> int:
-    """Index in ``base`` of the first element of ``view`` (a view into it)."""
-    if view.size == 0:
-        return 0
-    return (view.__array_interface__["data"][0] - base.__array_interface__["data"][0]) // 8

@@ -6,7 +6,7 @@ import hashlib
 import inspect
 from pathlib import Path
 
-from cosim.engine.compiled.fmi_calls import _offset
+from cosim.engine.views import offset_in
 from cosim.kernel import compiled
 
 
@@ -32,7 +32,7 @@ class NativeLowering:
                                             ("y", slot.y, plan.s, "s"),
                                             ("x", slot.x, plan.x, "x"),
                                             ("p", slot.p, plan.p, "p")):
-            at = _offset(view, base)
+            at = offset_in(view, base)
             self.views.append(f"{name}{i} = {base_name}[{at}:{at + view.size}]")
         self.args: dict[str, object] = {}
 
