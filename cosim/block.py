@@ -102,6 +102,8 @@ class Block:
     power_ports : tuple of PowerPortDecl
     stored_energy, dissipated_energy : str or None
         Names of the outputs carrying stored [J] and dissipated [J] energy.
+    passive_one_port : bool
+        Whether stored + dissipated energy is the energy in through the one power port.
     """
 
     type_name: ClassVar[str] = ""
@@ -111,6 +113,11 @@ class Block:
     power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
     stored_energy: ClassVar[str | None] = None
     dissipated_energy: ClassVar[str | None] = None
+    #: A passive one-port: no internal source, one power port, and the declared stored
+    #: plus dissipated energy is exactly what entered through that port. The audit then
+    #: takes the block's own view of its port (storage change + dissipation) for the
+    #: bond, instead of the sampled meter (see cosim.energy.audit).
+    passive_one_port: ClassVar[bool] = False
     #: The step [s] the block takes when the diagram gives none (None: the base step).
     default_step: ClassVar[float | None] = None
     #: A discrete-time block (a filter's difference equation, a delay line, a sampled

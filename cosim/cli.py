@@ -1,7 +1,8 @@
 """The ``cosim`` command: run, validate, info, audit, report, sweep.
 
 Exit codes: 0 success; 1 the run failed or was interrupted (what was recorded
-is kept), or a passivity check of the audit failed; 2 the diagram, the run
+is kept), or a passivity check of the audit failed (with ``--strict``, also a
+bond's coupling check or a block's balance check); 2 the diagram, the run
 directory or the command line is invalid.
 """
 
@@ -61,7 +62,7 @@ def cmd_run(args) -> int:
     if result.record_every == 1:
         report = _audit_and_report(out, result.audit(), result.df, result.run_info(),
                                    not args.no_report)
-        passed = report["summary"]["passed"]
+        passed = _verdict(report, args.strict)
     print(f"wrote {out}/")
     if result.error:
         print(f"error: {result.error}", file=sys.stderr)
@@ -80,12 +81,21 @@ def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool
     return audit
 
 
+_STRICT = "exit 1 also when a bond's coupling check or a block's balance check fails"
+
+
 def cmd_audit(args) -> int:
     from cosim.energy.files import audit_run, read_run
     info, df = read_run(args.directory)
     audit = audit_run(info, df)
     _audit_and_report(Path(args.directory), audit, df, info, report=False)
-    return 0 if audit["summary"]["passed"] else 1
+    return 0 if _verdict(audit, args.strict) else 1
+
+
+def _verdict(audit: dict, strict: bool) -> bool:
+    """The passivity checks passed (and, when ``strict``, the coupling and balance checks)."""
+    summary = audit["summary"]
+    return summary["strict_passed"] if strict else summary["passed"]
 
 
 def cmd_report(args) -> int:
@@ -162,11 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-report", action="store_true",
                      help="write audit.json but not report.md / report.html")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--strict", action="store_true", help=_STRICT)
     run.set_defaults(func=cmd_run)
 
     aud = sub.add_parser("audit", help="recompute the energy audit of a recorded run; "
-                                       "exit 1 if a check failed")
+                                       "exit 1 if a passivity check failed")
     aud.add_argument("directory")
+    aud.add_argument("--strict", action="store_true", help=_STRICT)
     aud.set_defaults(func=cmd_audit)
 
     rep = sub.add_parser("report", help="rebuild report.md and report.html of a recorded run")

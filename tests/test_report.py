@@ -99,7 +99,8 @@ def test_oscillator_reports(oscillator, tmp_path):
     assert "| mass | passivity | PASS |" in md
     for name, bond in audit["bonds"].items():
         assert name in md
-        assert f"| {fmt(bond['residual_J'])} | {fmt(bond['residual_fraction'])} |" in md
+        coupling = bond["checks"]["coupling"]
+        assert f"| {fmt(bond['residual_J'])} | {fmt(coupling['fraction_of_net'])} |" in md
     for name, port in audit["ports"].items():
         assert f"| {name} |" in md and fmt(port["energy_J"]) in md
 
@@ -114,17 +115,19 @@ def test_teleop_reports_have_the_papers_panels(teleop, teleop_reports):
     for caption in ("Joint angles", "Coordination error", "Tip forces", "Flywheel energies",
                     "Energy inflow"):
         assert f"<figcaption>{caption} (controller)</figcaption>" in page
-    assert page.count('<td class="pass">PASS</td>') == 2
-    assert page.count('<td class="fail">FAIL</td>') == 1
+    verdicts = [c["passed"] for g in audit["groups"].values() for c in g["checks"].values()]
+    verdicts += [c["passed"] for kind in ("bonds", "blocks") for v in audit[kind].values()
+                 for c in v["checks"].values()]
+    assert page.count('<td class="pass">PASS</td>') == sum(verdicts)
+    assert page.count('<td class="fail">FAIL</td>') == len(verdicts) - sum(verdicts)
     md = md_path.read_text()
     for row in ("| teleoperator | passivity | PASS |", "| controller | passivity | PASS |",
                 "| bare_controller | passivity | FAIL |"):
         assert row in md
     for name, bond in audit["bonds"].items():
         assert f"| {name} |" in md
-        assert fmt(bond["residual_J"]) in md and fmt(bond["residual_fraction"]) in md
-        if bond["exact_residual_J"] is not None:
-            assert fmt(bond["exact_residual_J"]) in md
+        assert fmt(bond["residual_J"]) in md and fmt(bond["metered_residual_J"]) in md
+        assert fmt(bond["checks"]["coupling"]["fraction_of_net"]) in md
     for name, block in audit["blocks"].items():
         assert f"| {name} |" in md and fmt(block["balance_residual_J"]) in md
 
@@ -151,8 +154,14 @@ def test_summary_text_lists_every_check_port_bond_and_block(teleop):
         assert re.search(rf"^port  energy into {re.escape(name)} +{value} J$", text,
                          re.MULTILINE)
     for name, bond in audit["bonds"].items():
-        assert f"residual {fmt(bond['residual_J'])} J  fraction " \
-               f"{fmt(bond['residual_fraction'])}" in text and name in text
+        coupling = bond["checks"]["coupling"]
+        line = next(l for l in text.splitlines() if l.startswith(f"bond  {name} "))
+        assert f"created {fmt(bond['residual_J'])} J" in line
+        assert f"{fmt(100 * coupling['fraction_of_net'])} % of net" in line
+        assert ("PASS" if coupling["passed"] else "FAIL") in line
+        if not coupling["passed"]:   # a failed coupling check is a warning with its cure
+            assert any(l.startswith(f"warning: bond {name}:") and "cure:" in l
+                       for l in text.splitlines())
     for name, block in audit["blocks"].items():
         assert f"balance residual {fmt(block['balance_residual_J'])} J" in text
     assert "FAILED: bare_controller.passivity" in text

@@ -76,6 +76,7 @@ class Wall(Block):
     power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
     stored_energy = "E_stored"
     dissipated_energy = "E_dissipated"
+    passive_one_port = True
 
     def configure(self) -> None:
         p = self.params

@@ -193,6 +193,7 @@ class PassiveHand(Block):
     power_ports = HAND
     stored_energy = "E_stored"
     dissipated_energy = "E_dissipated"
+    passive_one_port = True
 
     def configure(self) -> None:
         p = self.params

@@ -37,6 +37,7 @@ class Mass(Block):
     )
     power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
     stored_energy = "E_kinetic"
+    passive_one_port = True
 
     def configure(self) -> None:
         if self.params["m"] <= 0:
@@ -88,6 +89,7 @@ class SpringDamper(Block):
     power_ports = (PowerPortDecl("flange", "LinearMechanicalPort", effort="F", flow="v"),)
     stored_energy = "E_spring"
     dissipated_energy = "E_damper"
+    passive_one_port = True
 
     def num_states(self) -> int:
         return 2  # elongation [m], dissipated energy [J]

@@ -49,7 +49,8 @@ BLOCK = {
         "energy": {
             "type": "object",
             "additionalProperties": False,
-            "properties": {"stored": {"type": "string"}, "dissipated": {"type": "string"}},
+            "properties": {"stored": {"type": "string"}, "dissipated": {"type": "string"},
+                           "passive_one_port": {"type": "boolean"}},
         },
     },
 }
@@ -126,7 +127,21 @@ GROUP = {
 AUDIT = {
     "type": "object",
     "additionalProperties": False,
-    "properties": {"groups": {"type": "object", "additionalProperties": GROUP}},
+    "properties": {
+        "groups": {"type": "object", "additionalProperties": GROUP},
+        "tolerances": {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {
+                "coupling": {"type": "number", "minimum": 0},
+                "balance": {"type": "number", "minimum": 0},
+                "bonds": {"type": "object", "additionalProperties": {"type": "number",
+                                                                     "minimum": 0}},
+                "blocks": {"type": "object", "additionalProperties": {"type": "number",
+                                                                      "minimum": 0}},
+            },
+        },
+    },
 }
 
 SWEEP = {

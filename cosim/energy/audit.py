@@ -1,22 +1,36 @@
-"""The energy audit of a recorded run: ports, bonds, blocks and groups, with passivity checks.
+"""The energy audit of a recorded run: ports, bonds, blocks and groups, with their checks.
 
-Every quantity is computed from the recorded samples by the meter's one rule:
-over [t_k, t_k+1] a block holds its input and its output moves, so
+Every port is metered by one rule (:class:`cosim.engine.observers.PowerMeter`,
+decided per port by ``PortSpec.output_held``): over [t_k, t_k+1] a block's
+input is held at the value it sampled, and its output moves (continuous-time
+block) or is held until its next sample (discrete-time block):
 
-    dE_port = sign * held(t_k) . (moving(t_k) + moving(t_k+1)) / 2 * (t_k+1 - t_k)
+    dE_port = sign * held(t_k) . (out(t_k) + out(t_k+1)) / 2 * h     (moving output)
+    dE_port = sign * held(t_k) . out(t_k) * h                        (held output)
 
-(``sign`` makes it the energy INTO the block). From it:
+(``sign`` makes it the energy INTO the block). Besides this sampled view, each
+port has the block's own view (``PortSpec.view``): its exact integral where it
+reports one (our FMUs do), its storage change plus dissipation for a passive
+one-port block, otherwise the meter.
 
-* ports: the sampled energy in, and where the block integrates its own port
-  power (an FMU can), exact minus sampled;
-* bonds: the residual = energy received - energy sent = E_a + E_b, the energy
-  the sampled coupling created (> 0) or destroyed (< 0), also as a fraction of
-  the energy that went through (both ways: the integral of |power|);
-* blocks: energy in - change of storage - dissipation = balance residual;
-* groups: the weighted supply through the boundary ports against minus the
-  initial storage at every sample (energetic passivity (3); controller
+* ports: the sampled energy in, the exact integral and the own view;
+* bonds: what crosses a bond is what its admittance side (effort in) integrated
+  with the held effort, its own view (the *transfer*). The residual is the
+  impedance side's own view plus the admittance side's, both into the blocks:
+  the energy the sampled coupling created (> 0) or destroyed (< 0). Under
+  Gauss-Seidel the two *sampled* views of a bond can agree by summation by
+  parts while the coupling creates energy, so only own views reveal it (the
+  sampled difference is kept as ``metered_residual_J``). The coupling check
+  passes while |residual| <= tolerance x net transfer, the net transfer being
+  the largest |transfer| at any time;
+* blocks: energy delivered (the bond transfer at a bonded port, the exact or
+  sampled energy at an open one) - change of storage - dissipation = balance
+  residual, checked against tolerance x the energy that went through;
+* groups: the weighted supply delivered through the boundary ports against minus
+  the initial storage at every sample (energetic passivity (3); controller
   passivity (4)/(64) for a group holding the controller alone), with margin,
-  time of the minimum and every interval of violation.
+  time of the minimum and every interval of violation. The sampled supply is
+  reported beside it.
 """
 
 from __future__ import annotations
@@ -25,17 +39,21 @@ import numpy as np
 
 from cosim.energy.spec import AuditSpec
 
-#: A check fails when supply + storage goes below -TOLERANCE x (energy scale).
+#: A passivity check fails when supply + storage goes below -TOLERANCE x (energy scale).
 TOLERANCE = 1e-9
 
 
 def port_energy_series(times: np.ndarray, column, port) -> np.ndarray:
     """Cumulative sampled energy into the block through ``port`` at every sample [J]."""
     held = np.column_stack([column(c) for c in port.held])
-    moving = np.column_stack([column(c) for c in port.moving])
-    h = np.diff(times)
-    power = (held[:-1] * (moving[:-1] + moving[1:])).sum(axis=1) * 0.5 * port.sign
-    return np.concatenate([[0.0], np.cumsum(power * h)])
+    out = np.column_stack([column(c) for c in port.moving])
+    second = out[:-1] if port.output_held else out[1:]
+    power = (held[:-1] * (out[:-1] + second)).sum(axis=1) * 0.5 * port.sign
+    return np.concatenate([[0.0], np.cumsum(power * np.diff(times))])
+
+
+def _from_start(values: np.ndarray) -> np.ndarray:
+    return values - values[0]
 
 
 def _intervals(times: np.ndarray, bad: np.ndarray) -> list:
@@ -45,6 +63,156 @@ def _intervals(times: np.ndarray, bad: np.ndarray) -> list:
     edges = np.diff(np.concatenate([[0], bad.astype(int), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
     return [[float(times[a]), float(times[b])] for a, b in zip(starts, ends)]
+
+
+def _fraction(value: float, scale: float) -> float:
+    return value / scale if scale > 0 else 0.0
+
+
+def _within(value: float, tolerance: float, scale: float) -> bool:
+    """|value| <= tolerance x scale, allowing round-off (1e-12 of the scale)."""
+    return abs(value) <= max(tolerance, 1e-12) * scale or value == 0.0
+
+
+class _Ports:
+    """Per-port series: sampled energy, the block's own view, and the energy delivered."""
+
+    def __init__(self, times, column, spec: AuditSpec):
+        self.times, self.column = times, column
+        self.spec = {p.name: p for p in spec.ports}
+        self.block = {b.name: b for b in spec.blocks}
+        self.sampled = {p.name: port_energy_series(times, column, p) for p in spec.ports}
+        self.through = {n: float(np.abs(np.diff(e)).sum()) for n, e in self.sampled.items()}
+        self.partner, self.bond_of = {}, {}
+        for bond in spec.bonds:
+            a, b = bond.ports
+            self.partner[a], self.partner[b] = b, a
+            self.bond_of[a] = self.bond_of[b] = bond.name
+
+    def exact(self, name: str) -> np.ndarray | None:
+        port = self.spec[name]
+        return _from_start(self.column(port.exact)) if port.exact else None
+
+    def view(self, name: str) -> np.ndarray:
+        """The block's own view of the energy in through the port [J] at every sample."""
+        port = self.spec[name]
+        if port.view == "exact":
+            return self.exact(name)
+        if port.view == "balance":
+            block = self.block[port.block]
+            energy = _from_start(self.column(block.stored))
+            if block.dissipated:
+                energy = energy + _from_start(self.column(block.dissipated))
+            return energy
+        return self.sampled[name]
+
+    def transfer(self, bond_ports) -> tuple[str, str, np.ndarray]:
+        """(admittance port, impedance port, energy into the admittance side [J])."""
+        a, b = bond_ports
+        admittance, impedance = (a, b) if self.spec[a].sign > 0 else (b, a)
+        return admittance, impedance, self.view(admittance)
+
+    def delivered(self, name: str) -> np.ndarray:
+        """Energy the neighbour delivered into the block through the port [J]: the bond's
+        transfer at a bonded port, else the block's exact or sampled energy."""
+        if name in self.partner:
+            admittance, _, transfer = self.transfer((name, self.partner[name]))
+            return transfer if name == admittance else -transfer
+        exact = self.exact(name)
+        return exact if exact is not None else self.sampled[name]
+
+
+def _port_entries(ports: _Ports) -> dict:
+    out = {}
+    for name, port in ports.spec.items():
+        sampled = float(ports.sampled[name][-1])
+        exact = ports.exact(name)
+        out[name] = {"block": port.block, "kind": port.kind, "energy_J": sampled,
+                     "output": "held" if port.output_held else "moving",
+                     "exact_energy_J": float(exact[-1]) if exact is not None else None,
+                     "exact_minus_sampled_J": float(exact[-1]) - sampled
+                     if exact is not None else None,
+                     "view": port.view, "view_energy_J": float(ports.view(name)[-1]),
+                     "through_J": ports.through[name]}
+    return out
+
+
+def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
+    out = {}
+    for bond in spec.bonds:
+        admittance, impedance, transfer = ports.transfer(bond.ports)
+        created = ports.view(impedance) + transfer
+        series[f"bond:{bond.name}"] = created
+        series[f"transfer:{bond.name}"] = transfer
+        residual = float(created[-1])
+        through = max(ports.through[p] for p in bond.ports)
+        net = float(np.max(np.abs(transfer)))
+        metered = float(ports.sampled[admittance][-1] + ports.sampled[impedance][-1])
+        out[bond.name] = {
+            "ports": list(bond.ports),
+            "sides": {"admittance": {"port": admittance, "view": ports.spec[admittance].view},
+                      "impedance": {"port": impedance, "view": ports.spec[impedance].view}},
+            "transfer_J": float(transfer[-1]), "net_J": net, "through_J": through,
+            "residual_J": residual, "residual_fraction": _fraction(residual, through),
+            "metered_residual_J": metered,
+            "checks": {"coupling": {
+                "passed": _within(residual, bond.tolerance, net), "created_J": residual,
+                "fraction_of_through": _fraction(residual, through),
+                "fraction_of_net": _fraction(residual, net), "tolerance": bond.tolerance}},
+        }
+    return out
+
+
+def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
+    out = {}
+    for block in spec.blocks:
+        if block.stored is None:
+            continue
+        energy_in = sum(float(ports.delivered(p)[-1]) for p in block.ports)
+        stored = ports.column(block.stored)
+        dissipated = ports.column(block.dissipated) if block.dissipated else np.zeros(2)
+        change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])
+        residual = energy_in - change - lost
+        through = sum(ports.through[p] for p in block.ports)
+        scale = through if through > 0 else max(abs(change), abs(lost))
+        out[block.name] = {
+            "energy_in_J": energy_in, "stored_change_J": change, "dissipated_J": lost,
+            "balance_residual_J": residual, "through_J": through,
+            "balance_fraction": _fraction(residual, scale),
+            "checks": {"balance": {"passed": _within(residual, block.tolerance, scale),
+                                   "residual_J": residual,
+                                   "fraction": _fraction(residual, scale),
+                                   "tolerance": block.tolerance}},
+        }
+    return out
+
+
+def _group_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
+    times, out = ports.times, {}
+    for group in spec.groups:
+        supply = np.zeros_like(times)
+        sampled = np.zeros_like(times)
+        for name in group.boundary:
+            weight = group.weights.get(name, 1.0)
+            supply = supply + weight * ports.delivered(name)
+            sampled = sampled + weight * ports.sampled[name]
+        storage0 = float(sum(weight * ports.column(c)[0] for c, weight in group.storage))
+        series[f"group:{group.name}"] = supply
+        series[f"group_sampled:{group.name}"] = sampled
+        margin_series = supply + storage0
+        scale = max(abs(storage0), float(np.max(np.abs(supply))), 1e-300)
+        checks = {}
+        for check in group.checks:
+            bad = margin_series < -TOLERANCE * scale
+            k = int(np.argmin(margin_series))
+            checks[check] = {"passed": not bool(bad.any()), "margin_J": float(margin_series[k]),
+                             "t_min_s": float(times[k]), "violations": _intervals(times, bad),
+                             "sampled_margin_J": float(np.min(sampled + storage0))}
+        out[group.name] = {"blocks": group.blocks, "boundary": group.boundary,
+                           "weights": group.weights, "initial_storage_J": storage0,
+                           "final_supply_J": float(supply[-1]),
+                           "sampled_final_supply_J": float(sampled[-1]), "checks": checks}
+    return out
 
 
 def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
@@ -62,71 +230,24 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
     -------
     dict
         The content of ``audit.json`` (see the module docstring), plus
-        ``"series"``: per-port and per-group time series for the report.
+        ``"series"``: per-port, per-bond and per-group time series for the report.
+        ``summary.passed`` covers the passivity checks; ``summary.warnings`` lists
+        the coupling and balance checks that failed, and ``summary.strict_passed``
+        requires those too.
     """
+    ports = _Ports(times, column, spec)
     series = {"time": times}
-    ports = {}
-    for port in spec.ports:
-        energy = port_energy_series(times, column, port)
-        series[f"port:{port.name}"] = energy
-        entry = {"block": port.block, "kind": port.kind, "energy_J": float(energy[-1]),
-                 "exact_energy_J": None, "exact_minus_sampled_J": None}
-        if port.exact:
-            exact = column(port.exact)
-            entry["exact_energy_J"] = float(exact[-1] - exact[0])
-            entry["exact_minus_sampled_J"] = entry["exact_energy_J"] - entry["energy_J"]
-        ports[port.name] = entry
-    bonds = {}
-    for bond in spec.bonds:
-        a, b = (ports[p] for p in bond.ports)
-        sent = max(-a["energy_J"], -b["energy_J"])
-        # Energy through the bond in either direction: the integral of |power|.
-        through = max(float(np.abs(np.diff(series[f"port:{p}"])).sum()) for p in bond.ports)
-        residual = a["energy_J"] + b["energy_J"]
-        exact = [p["exact_energy_J"] if p["exact_energy_J"] is not None else p["energy_J"]
-                 for p in (a, b)]
-        has_exact = any(p["exact_energy_J"] is not None for p in (a, b))
-        bonds[bond.name] = {
-            "ports": bond.ports, "through_J": through, "sent_J": sent,
-            "net_J": max(abs(a["energy_J"]), abs(b["energy_J"])),
-            "residual_J": residual,
-            "residual_fraction": residual / through if through > 0 else 0.0,
-            "exact_residual_J": sum(exact) if has_exact else None,
-        }
-    blocks = {}
-    for block in spec.blocks:
-        if block.stored is None:
-            continue
-        energy_in = sum(ports[p]["energy_J"] for p in block.ports)
-        stored = column(block.stored)
-        dissipated = column(block.dissipated) if block.dissipated else np.zeros(2)
-        change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])
-        residual = energy_in - change - lost
-        scale = max(abs(energy_in), abs(change), abs(lost), 1e-300)
-        blocks[block.name] = {"energy_in_J": energy_in, "stored_change_J": change,
-                              "dissipated_J": lost, "balance_residual_J": residual,
-                              "balance_fraction": residual / scale}
-    groups = {}
-    for group in spec.groups:
-        supply = np.zeros_like(times)
-        for name in group.boundary:
-            supply = supply + group.weights.get(name, 1.0) * series[f"port:{name}"]
-        storage0 = float(sum(weight * column(c)[0] for c, weight in group.storage))
-        series[f"group:{group.name}"] = supply
-        margin_series = supply + storage0
-        scale = max(abs(storage0), float(np.max(np.abs(supply))), 1e-300)
-        checks = {}
-        for check in group.checks:
-            bad = margin_series < -TOLERANCE * scale
-            k = int(np.argmin(margin_series))
-            checks[check] = {"passed": not bool(bad.any()), "margin_J": float(margin_series[k]),
-                             "t_min_s": float(times[k]), "violations": _intervals(times, bad)}
-        groups[group.name] = {"blocks": group.blocks, "boundary": group.boundary,
-                              "weights": group.weights, "initial_storage_J": storage0,
-                              "final_supply_J": float(supply[-1]), "checks": checks}
-    failed = [f"{g}.{c}" for g, v in groups.items() for c, r in v["checks"].items()
+    for name in ports.spec:
+        series[f"port:{name}"] = ports.sampled[name]
+    entries = {"ports": _port_entries(ports), "bonds": _bond_entries(ports, spec, series),
+               "blocks": _block_entries(ports, spec), "groups": _group_entries(ports, spec, series)}
+    failed = [f"{g}.{c}" for g, v in entries["groups"].items() for c, r in v["checks"].items()
               if not r["passed"]]
-    return {"ports": ports, "bonds": bonds, "blocks": blocks, "groups": groups,
-            "summary": {"passed": not failed, "failed": failed,
-                        "checks": sum(len(v["checks"]) for v in groups.values())},
-            "series": series}
+    warnings = [f"{kind}.{name}.{c}" for kind in ("bonds", "blocks")
+                for name, v in entries[kind].items() for c, r in v["checks"].items()
+                if not r["passed"]]
+    entries["summary"] = {"passed": not failed, "failed": failed,
+                          "checks": sum(len(v["checks"]) for v in entries["groups"].values()),
+                          "warnings": warnings, "strict_passed": not failed and not warnings}
+    entries["series"] = series
+    return entries

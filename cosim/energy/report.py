@@ -77,13 +77,46 @@ def check_rows(audit: dict) -> list[dict]:
     return rows
 
 
+def warning_lines(audit: dict) -> list[str]:
+    """One line per failed coupling or balance check, with its cure."""
+    out = []
+    for name, b in audit.get("bonds", {}).items():
+        c = b.get("checks", {}).get("coupling")
+        if c and not c["passed"]:
+            what = "created" if c["created_J"] > 0 else "destroyed"
+            out.append(f"bond {name}: the sampled coupling {what} {fmt(abs(c['created_J']))} J, "
+                       f"{fmt(100 * abs(c['fraction_of_net']))} % of the net transfer "
+                       f"(tolerance {fmt(100 * c['tolerance'])} %); cure: a smaller time.step, "
+                       f"a faster rate for the blocks of {' / '.join(b['ports'])}, or a "
+                       "coupling correction on the bond")
+    for name, b in audit.get("blocks", {}).items():
+        c = b.get("checks", {}).get("balance")
+        if c and not c["passed"]:
+            out.append(f"block {name}: energy delivered - storage change - dissipation = "
+                       f"{fmt(c['residual_J'])} J, {fmt(100 * abs(c['fraction']))} % of the "
+                       f"energy through its ports (tolerance {fmt(100 * c['tolerance'])} %)"
+                       + _explained_by(audit, name))
+    return out
+
+
+def _explained_by(audit: dict, block: str) -> str:
+    """Where a block's balance residual is the energy a bond's coupling created."""
+    names = [n for n, b in audit.get("bonds", {}).items()
+             if b.get("sides", {}).get("impedance", {}).get("port", "").split(".")[0] == block
+             and b["sides"]["impedance"]["view"] == "balance"]
+    return (f"; it is the energy bond {', '.join(names)} created (the block's own view is "
+            "its balance)") if names else ""
+
+
 def summary_text(audit: dict, run: dict) -> str:
     """The plain-text summary of an audit (what ``cosim audit DIR`` prints).
 
     One line per group check (PASS/FAIL, margin [J], time of the minimum,
     number of violation intervals), per port (sampled energy into the block
-    [J]), per bond (residual [J] and fraction), per block balance (residual
-    [J]), then the run status.
+    [J]), per bond (energy the coupling created [J], its share of the net
+    transfer, the coupling check), per block balance (residual [J], share of
+    the energy through, the balance check), a warning with its cure for every
+    failed coupling or balance check, then the run status.
     """
     lines = [f"energy audit of {_diagram_name(run)}"
              + (f" ({run['diagram']})" if run.get("diagram") else "")]
@@ -108,18 +141,26 @@ def summary_text(audit: dict, run: dict) -> str:
     bonds = audit.get("bonds", {})
     width = max((len(b) for b in bonds), default=0)
     for name, b in bonds.items():
-        lines.append(f"bond  {name:<{width}}  residual {fmt(b['residual_J'])} J  "
-                     f"fraction {fmt(b['residual_fraction'])}")
+        c = b.get("checks", {}).get("coupling")
+        verdict = f"  coupling {'PASS' if c['passed'] else 'FAIL'}" if c else ""
+        net = f" ({fmt(100 * c['fraction_of_net'])} % of net {fmt(b['net_J'])} J)" if c else ""
+        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{verdict}")
     blocks = audit.get("blocks", {})
     width = max((len(b) for b in blocks), default=0)
     for name, b in blocks.items():
+        c = b.get("checks", {}).get("balance")
+        verdict = f"  balance {'PASS' if c['passed'] else 'FAIL'}" if c else ""
         lines.append(f"block {name:<{width}}  balance residual {fmt(b['balance_residual_J'])} J"
-                     f"  fraction {fmt(b['balance_fraction'])}")
+                     f"  ({fmt(100 * b['balance_fraction'])} % of through){verdict}")
+    lines += [f"warning: {w}" for w in warning_lines(audit)]
     summary = audit.get("summary", {})
     failed = summary.get("failed", [])
     count = summary.get("checks", len(rows))
     lines.append(f"checks: {count}, " + (f"FAILED: {', '.join(failed)}" if failed
                                           else "all passed" if count else "none to pass"))
+    warned = summary.get("warnings", [])
+    if warned:
+        lines.append(f"coupling and balance checks failed: {', '.join(warned)}")
     lines.append(f"status: {run.get('status', 'ok')}")
     return "\n".join(lines) + "\n"
 
@@ -128,22 +169,32 @@ def _tables(audit: dict) -> dict:
     """The report's tables as (header, rows of cells); cells are strings."""
     checks = [[r["group"], r["check"], "PASS" if r["passed"] else "FAIL", fmt(r["margin_J"]),
                fmt(r["t_min_s"]), str(len(r["violations"]))] for r in check_rows(audit)]
-    ports = [[name, p["block"], p["kind"], fmt(p["energy_J"]), fmt(p["exact_energy_J"]),
-              fmt(p["exact_minus_sampled_J"])] for name, p in audit.get("ports", {}).items()]
-    bonds = [[name, " / ".join(b["ports"]), fmt(b["through_J"]), fmt(b["residual_J"]),
-              fmt(b["residual_fraction"]), fmt(b["exact_residual_J"])]
-             for name, b in audit.get("bonds", {}).items()]
+    ports = [[name, p["block"], p["kind"], p.get("output", "moving"), fmt(p["energy_J"]),
+              fmt(p["exact_energy_J"]), p.get("view", "meter"), fmt(p.get("view_energy_J"))]
+             for name, p in audit.get("ports", {}).items()]
+    bonds = []
+    for name, b in audit.get("bonds", {}).items():
+        c = b.get("checks", {}).get("coupling", {})
+        sides = b.get("sides", {})
+        views = " / ".join(f"{sides[s]['port']} ({sides[s]['view']})"
+                           for s in ("admittance", "impedance") if s in sides)
+        bonds.append([name, views or " / ".join(b["ports"]), fmt(b.get("transfer_J")),
+                      fmt(b.get("net_J")), fmt(b["through_J"]), fmt(b["residual_J"]),
+                      fmt(c.get("fraction_of_net")), fmt(b.get("metered_residual_J")),
+                      ("PASS" if c["passed"] else "FAIL") if c else "n/a"])
     blocks = [[name, fmt(b["energy_in_J"]), fmt(b["stored_change_J"]), fmt(b["dissipated_J"]),
-               fmt(b["balance_residual_J"]), fmt(b["balance_fraction"])]
+               fmt(b["balance_residual_J"]), fmt(b["balance_fraction"]),
+               ("PASS" if b["checks"]["balance"]["passed"] else "FAIL")
+               if "checks" in b else "n/a"]
               for name, b in audit.get("blocks", {}).items()]
     return {
         "checks": (["group", "check", "passed", "margin_J", "t_min_s", "violations"], checks),
-        "ports": (["port", "block", "kind", "energy_J", "exact_J", "exact_minus_sampled_J"],
-                  ports),
-        "bonds": (["bond", "ports", "through_J", "residual_J", "residual_fraction",
-                   "exact_residual_J"], bonds),
+        "ports": (["port", "block", "kind", "output", "sampled_J", "exact_J", "view",
+                   "view_J"], ports),
+        "bonds": (["bond", "admittance / impedance (view)", "transfer_J", "net_J", "through_J",
+                   "created_J", "fraction_of_net", "metered_residual_J", "coupling"], bonds),
         "blocks": (["block", "energy_in_J", "stored_change_J", "dissipated_J",
-                    "balance_residual_J", "balance_fraction"], blocks),
+                    "balance_residual_J", "fraction_of_through", "balance"], blocks),
     }
 
 
@@ -154,13 +205,21 @@ _SECTIONS = (
       "intervals below zero."),
      "No checks: the diagram declares no `audit.groups`."),
     ("ports", "Ports",
-     ("Sampled energy into each block through each power port; exact is the block's own "
-      "integral where it keeps one."), "No power ports."),
+     ("Sampled energy into each block through each power port (input held, output moving "
+      "or held as the block's waveform is); exact is the block's own integral where it "
+      "keeps one; view is the block's own account of the port that the bonds use (exact, "
+      "balance: storage change + dissipation of a passive one-port, or meter)."),
+     "No power ports."),
     ("bonds", "Bonds",
-     ("Residual = sum of the energies into both sides: what the sampled coupling created "
-      "(> 0) or destroyed (< 0); fraction = residual / energy through."), "No bonds."),
+     ("Transfer = what the admittance side integrated (its view); created = impedance view "
+      "+ admittance view, the energy the sampled coupling created (> 0) or destroyed (< 0), "
+      "as a fraction of the net transfer (the largest |transfer|); the coupling check "
+      "passes within its tolerance. Metered residual: both sides' sampled views, which "
+      "under Gauss-Seidel agree by summation by parts and hide the created energy."),
+     "No bonds."),
     ("blocks", "Block balances",
-     "Energy in - change of storage - dissipation.",
+     ("Energy delivered (the bond's transfer at a bonded port) - change of storage - "
+      "dissipation, as a fraction of the energy through the block's ports."),
      "No block declares its stored energy."),
 )
 
@@ -298,8 +357,11 @@ def _fig_bonds(audit: dict) -> str:
         ax = fig.add_subplot()
         colours = ["tab:red" if r > 0 else "tab:blue" for r in residual]
         bars = ax.bar(names, residual, color=colours)
-        labels = [f"{fmt(r)} J\nfraction {fmt(bonds[n]['residual_fraction'])}"
-                  for n, r in zip(names, residual)]
+        labels = []
+        for n, r in zip(names, residual):
+            c = bonds[n].get("checks", {}).get("coupling")
+            labels.append(f"{fmt(r)} J\n{fmt(100 * c['fraction_of_net'])} % of net, "
+                          f"{'PASS' if c['passed'] else 'FAIL'}" if c else f"{fmt(r)} J")
         ax.bar_label(bars, labels=labels, padding=3, fontsize=10)
         ax.axhline(0.0, color="black", lw=0.8)
         span = float(np.max(np.abs(residual))) if residual.size else 0.0
@@ -325,7 +387,11 @@ def _fig_group(name: str, group: dict, series: dict, base_step: float) -> str:
     with _figure(figsize=(10, 6.5)) as fig:
         axes = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
         for k, ax in enumerate(axes):
-            ax.plot(t, supply, lw=1.6, color="tab:blue", label="weighted supply S(t)")
+            ax.plot(t, supply, lw=1.6, color="tab:blue",
+                    label="weighted supply S(t), as the neighbours delivered it")
+            if f"group_sampled:{name}" in series:
+                ax.plot(t, series[f"group_sampled:{name}"], lw=1.1, color="tab:orange",
+                        ls=":", label="as the group's own ports metered it")
             if k == 0:
                 ax.axhline(floor, color="black", ls="--", lw=1.2,
                            label=f"-initial storage = {fmt(floor)} J")
@@ -361,10 +427,11 @@ def _partners(audit: dict, run: dict) -> dict:
 
 
 def _effort_columns(run: dict, port: str) -> list:
-    """The effort columns of a port (held if admittance, moving if impedance)."""
+    """The effort columns of a port."""
+    from cosim.energy.spec import PortSpec
     for p in (run.get("audit_spec") or {}).get("ports", []):
         if p["name"] == port:
-            return list(p["held"] if p["sign"] > 0 else p["moving"])
+            return list(PortSpec(**p).effort)
     return []
 
 

@@ -13,9 +13,30 @@ from dataclasses import asdict, dataclass, field
 from cosim.errors import DiagramError, Problem, choices, did_you_mean
 
 
+#: Default tolerance of the coupling and balance checks: a fraction of the energy scale.
+DEFAULT_TOLERANCE = 0.01
+
+
 @dataclass
 class PortSpec:
-    """A metered power port: ``held`` inputs against the trapezoid of ``moving`` outputs."""
+    """A metered power port and where the block's own view of its energy comes from.
+
+    Attributes
+    ----------
+    held : list of str
+        Columns of the port's input, held over each base step at the sampled value.
+    moving : list of str
+        Columns of the port's output.
+    output_held : bool
+        The output is held until the block's next sample (a discrete-time block),
+        not moving between samples (see ``MeteredPort.output_held``).
+    exact : str or None
+        Column of the block's own integral of the port power [J].
+    view : {"exact", "balance", "meter"}
+        The block's own view of the energy it received through this port: its exact
+        integral, its storage change plus dissipation (a passive one-port block),
+        or, when it can say neither, the sampled meter.
+    """
 
     name: str
     block: str
@@ -24,20 +45,33 @@ class PortSpec:
     held: list
     moving: list
     exact: str | None = None
+    output_held: bool = False
+    view: str = "meter"
+
+    @property
+    def effort(self) -> list:
+        """The effort columns (the held input of an admittance, the output of an impedance)."""
+        return self.held if self.sign > 0 else self.moving
 
 
 @dataclass
 class BondSpec:
+    """Two bonded ports; ``tolerance`` is the coupling check's, a fraction of the net transfer."""
+
     name: str
     ports: list
+    tolerance: float = DEFAULT_TOLERANCE
 
 
 @dataclass
 class BlockSpec:
+    """A block's ports and energy columns; ``tolerance`` is its balance check's."""
+
     name: str
     ports: list
     stored: str | None = None
     dissipated: str | None = None
+    tolerance: float = DEFAULT_TOLERANCE
 
 
 @dataclass
@@ -123,37 +157,76 @@ def evaluate_weight(text, parameters: dict) -> float:
 
 
 def build_spec(plan) -> AuditSpec:
-    """The audit spec of a plan, with the diagram's ``audit.groups`` resolved.
+    """The audit spec of a plan, with the diagram's ``audit`` section resolved.
 
     Raises
     ------
     DiagramError
-        For a group naming an unknown block, port or column, or a bad weight.
+        For a group naming an unknown block, port or column, a bad weight, a
+        tolerance for an unknown bond or block, or a block declared a passive
+        one-port that is not one.
     """
     layout = plan.layout
     names = layout.names
     columns = layout.columns()
-    ports = []
-    for mp in layout.ports:
-        held = mp.effort if mp.sign > 0 else mp.flow
-        moving = mp.flow if mp.sign > 0 else mp.effort
-        ports.append(PortSpec(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind, mp.sign,
-                              [columns[i] for i in held], [columns[i] for i in moving],
-                              columns[mp.exact_energy] if mp.exact_energy is not None else None))
-    bonds = [BondSpec(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
+    problems = []
     blocks = []
     for b, block in enumerate(plan.blocks):
         def column(name):
             return f"{block.name}.{name}" if name and name in layout.signals[b] else None
-        blocks.append(BlockSpec(block.name, [p.name for p in ports if p.block == block.name],
+        blocks.append(BlockSpec(block.name, [f"{block.name}.{mp.name}" for mp in layout.ports
+                                             if mp.block == b],
                                 column(block.stored_energy), column(block.dissipated_energy)))
-    groups = _groups(plan, ports, bonds, blocks, set(columns))
+        if getattr(block, "passive_one_port", False) and \
+                (len(blocks[-1].ports) != 1 or blocks[-1].stored is None):
+            path = plan.block_paths[block.name] + ("energy", "passive_one_port")
+            problems.append(Problem(
+                f"block '{block.name}' is declared a passive one-port but has "
+                f"{len(blocks[-1].ports)} power port(s) and "
+                f"{'a' if blocks[-1].stored else 'no'} stored-energy output",
+                plan.diagram.where(path), path,
+                "a passive one-port has exactly one power port and declares its stored "
+                "(and dissipated) energy; otherwise declare a per-port energy output"))
+    ports = []
+    for mp in layout.ports:
+        block = plan.blocks[mp.block]
+        exact = columns[mp.exact_energy] if mp.exact_energy is not None else None
+        view = "exact" if exact else "balance" if getattr(block, "passive_one_port", False) \
+            else "meter"
+        ports.append(PortSpec(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind, mp.sign,
+                              [columns[i] for i in mp.held], [columns[i] for i in mp.moving],
+                              exact, mp.output_held, view))
+    bonds = [BondSpec(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
+    _tolerances(plan, bonds, blocks, problems)
+    groups = _groups(plan, ports, bonds, blocks, set(columns), problems)
+    if problems:
+        raise DiagramError(problems)
     return AuditSpec(ports, bonds, blocks, groups, plan.base_step)
 
 
-def _groups(plan, ports, bonds, blocks, columns) -> list:
+def _tolerances(plan, bonds, blocks, problems) -> None:
+    """Apply ``audit.tolerances``: ``coupling`` and ``balance`` for the whole diagram,
+    ``bonds: {name: tol}`` and ``blocks: {name: tol}`` for one bond or block."""
+    spec = plan.diagram.doc.data.get("audit", {}).get("tolerances", {}) or {}
+    for key, items in (("coupling", bonds), ("balance", blocks)):
+        if key in spec:
+            for item in items:
+                item.tolerance = float(spec[key])
+    for key, items in (("bonds", bonds), ("blocks", blocks)):
+        known = {item.name: item for item in items}
+        for name, value in (spec.get(key) or {}).items():
+            path = ("audit", "tolerances", key, name)
+            if name not in known:
+                problems.append(Problem(f"audit.tolerances.{key} names unknown "
+                                        f"{key[:-1]} '{name}'", plan.diagram.where(path), path,
+                                        did_you_mean(name, known)
+                                        or f"known: {choices(known)}"))
+                continue
+            known[name].tolerance = float(value)
+
+
+def _groups(plan, ports, bonds, blocks, columns, problems) -> list:
     spec = plan.diagram.doc.data.get("audit", {}).get("groups", {}) or {}
-    problems = []
     parameters = {f"{b.name}.{k}": v for b in plan.blocks for k, v in b.params.items()
                   if isinstance(v, (int, float)) and not isinstance(v, bool)}
     partner = {}
@@ -208,6 +281,4 @@ def _groups(plan, ports, bonds, blocks, columns) -> list:
             storage.append([col, weight])
         out.append(GroupSpec(name, members, boundary, weights, storage,
                              list(g.get("checks", ["passivity"]))))
-    if problems:
-        raise DiagramError(problems)
     return out

@@ -117,16 +117,17 @@ class Recorder:
 class PowerMeter:
     """Sampled energy through every power port, by one rule for all ports.
 
-    Over a base step [t_n, t_n+1] a block holds its *input* (zero-order hold)
-    and its *output* moves, so the energy that entered is taken as
+    Over a base step [t_n, t_n+1] a block holds its *input* at the value it
+    sampled; its *output* moves if the block is continuous-time and is held until
+    its next sample if it is discrete-time (``MeteredPort.output_held``). The
+    energy that entered is therefore
 
-        E += sign * input(t_n) . (output(t_n) + output(t_n+1)) / 2 * h
+        E += sign * input(t_n) . (output(t_n) + output(t_n+1)) / 2 * h   (moving)
+        E += sign * input(t_n) . output(t_n) * h                         (held)
 
-    (the held input against the trapezoid of the output), with ``sign`` making
-    it positive into the block. For an admittance port the input is the effort,
-    for an impedance port the flow. On a bond the two sides therefore differ by
-    h/2 (e_n f_n+1 - f_n e_n+1) per step: the energy that sampling the coupling
-    creates or destroys, which the audit reports as the bond residual.
+    with ``sign`` making it positive into the block. For an admittance port the
+    input is the effort, for an impedance port the flow. The audit applies the
+    same rule to the recording (:func:`cosim.energy.audit.port_energy_series`).
 
     The meter reads the port signals from a :class:`Recorder` that samples
     every base step (the run's own recorder when it is not decimated) and sums
@@ -144,13 +145,16 @@ class PowerMeter:
 
     def __init__(self, ports, store: Recorder, h: float):
         self.store = store
-        held = [p.effort if p.sign > 0 else p.flow for p in ports]
-        moving = [p.flow if p.sign > 0 else p.effort for p in ports]
         column = {int(i): c for c, i in enumerate(store.index)}
-        self.held = np.array([column[int(i)] for i in np.concatenate(held)], dtype=np.intp) \
-            if ports else np.zeros(0, np.intp)
-        self.moving = np.array([column[int(i)] for i in np.concatenate(moving)],
-                               dtype=np.intp) if ports else np.zeros(0, np.intp)
+
+        def columns(indices):
+            return np.array([column[int(i)] for i in np.concatenate(indices)], dtype=np.intp) \
+                if ports else np.zeros(0, np.intp)
+        self.held = columns([p.held for p in ports])
+        self.moving = columns([p.moving for p in ports])
+        # The row of the output's second sample: the next one (moving) or the same (held).
+        self.lag = np.array([0 if p.output_held else 1 for p in ports for _ in p.held],
+                            dtype=np.intp)
         # Port k owns elements bounds[k]:bounds[k+1] of held/moving; its factor is sign h / 2.
         self.bounds = np.cumsum([0] + [p.effort.size for p in ports]).astype(np.intp)
         self.factor = np.array([p.sign * h * 0.5 for p in ports])
@@ -166,7 +170,7 @@ class PowerMeter:
         if rows - self.done < 2 or not self.active:
             return
         last = rows - 1
-        _meter(self.store.data, self.done, last, self.held, self.moving, self.bounds,
+        _meter(self.store.data, self.done, last, self.held, self.moving, self.lag, self.bounds,
                self.factor, self.energy)
         self.done = last
 
@@ -186,13 +190,13 @@ def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
 
 
 @njit(cache=True)
-def _meter(data, first, last, held, moving, bounds, factor, energy):
+def _meter(data, first, last, held, moving, lag, bounds, factor, energy):
     """energy[k] += factor[k] * sum over rows first..last-1 of port k's held input times
-    the sum of its output at that row and the next."""
+    the sum of its output at that row and at that row + lag (1: moving, 0: held)."""
     acc = np.zeros(energy.size)
     for r in range(first, last):  # rows outside: the data is read once, in order
         for k in range(energy.size):
             for e in range(bounds[k], bounds[k + 1]):
-                acc[k] += data[r, held[e]] * (data[r, moving[e]] + data[r + 1, moving[e]])
+                acc[k] += data[r, held[e]] * (data[r, moving[e]] + data[r + lag[e], moving[e]])
     for k in range(energy.size):
         energy[k] += factor[k] * acc[k]

@@ -163,7 +163,8 @@ class Plan:
                     from cosim.fmu.block import FmuBlock  # fmpy only when an FMU is used
                     block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
                                      spec.fmi_type, spec.substeps, spec.energy.get("stored"),
-                                     spec.energy.get("dissipated"), spec.vectors)
+                                     spec.energy.get("dissipated"), spec.vectors,
+                                     spec.energy.get("passive_one_port", False))
                 else:
                     cls = block_type(spec.type)
                     if spec.step is None and cls.default_step is not None:

@@ -45,6 +45,12 @@ class MeteredPort:
         so that ``sign * effort . flow`` is the power into the block [W].
     exact_energy : int or None
         Index in ``s`` of the block's own integral of port power [J].
+    output_held : bool
+        The waveform of the port's output over a base step, decided here once for
+        the meter, the audit and the report: held until the block's next sample for
+        a discrete-time block (a filter, a delay line, a sampled controller), moving
+        (the trapezoid of two samples) for a continuous-time one. The port's input
+        is always held at the value the block sampled.
     """
 
     block: int
@@ -54,6 +60,17 @@ class MeteredPort:
     effort: np.ndarray
     flow: np.ndarray
     exact_energy: int | None
+    output_held: bool = False
+
+    @property
+    def held(self) -> np.ndarray:
+        """Indices in ``s`` of the port's input: the effort of an admittance, else the flow."""
+        return self.effort if self.sign > 0 else self.flow
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Indices in ``s`` of the port's output (moving or held, see ``output_held``)."""
+        return self.flow if self.sign > 0 else self.effort
 
 
 @dataclass
@@ -287,7 +304,7 @@ class Wiring:
             exact = slot.start
         sign = 1.0 if directions["effort"] == "in" else -1.0
         return MeteredPort(b, port.name, port.kind, sign, np.array(indices["effort"]),
-                           np.array(indices["flow"]), exact)
+                           np.array(indices["flow"]), exact, bool(block.discrete_time))
 
     def bond(self, spec: BondSpec, failed: set[str]) -> None:
         ends = []

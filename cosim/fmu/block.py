@@ -70,6 +70,10 @@ class FmuBlock(Block):
         RK4 steps per communication step for model exchange.
     stored_energy, dissipated_energy : str, optional
         Output variables carrying the stored and dissipated energy [J].
+    passive_one_port : bool
+        The FMU has one power port and no internal source, so its stored plus
+        dissipated energy is what entered through that port (``energy:
+        {passive_one_port: true}`` in YAML).
     vectors : dict, optional
         ``{name: [var, var, ...]}``: scalar FMU variables of one causality, type
         and unit grouped into one vector signal (``q: [q_1, q_2]``).
@@ -78,7 +82,8 @@ class FmuBlock(Block):
     type_name = "FMU"
 
     def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
-                 substeps=1, stored_energy=None, dissipated_energy=None, vectors=None):
+                 substeps=1, stored_energy=None, dissipated_energy=None, vectors=None,
+                 passive_one_port=False):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
@@ -86,6 +91,7 @@ class FmuBlock(Block):
         self._check_types()
         self.stored_energy = stored_energy
         self.dissipated_energy = dissipated_energy
+        self.passive_one_port = bool(passive_one_port)
         self._port_specs = dict(ports or {})
         #: FMU variable name -> (signal name, element) once vectors are grouped.
         self.element_of: dict[str, tuple[str, int]] = {}

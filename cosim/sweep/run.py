@@ -109,7 +109,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
                 figures.append(key)
     order = ([k for k in figures if k.startswith("passed:")]
              + [k for k in figures if k.startswith("margin_J:")]
-             + [k for k in figures if k.startswith("residual_J:")])
+             + [k for k in figures if k.startswith("residual_J:")]
+             + [k for k in figures if k.startswith("coupling_passed:")])
     order += [k for k in figures if k not in order]
     data: dict[str, Any] = {"point": pd.Series([p.index for p in points], dtype="int64")}
     for axis in axes:
@@ -183,7 +184,8 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
         column per path), ``seed``, ``status`` ("ok" or the failure text,
         "interrupted" for points not finished after Ctrl-C), ``wall_time_s``
         and the headline figures (``passed:<group>.<check>``,
-        ``margin_J:<group>.<check>``, ``residual_J:<bond>``, ``qE_max_deg``,
+        ``margin_J:<group>.<check>``, ``residual_J:<bond>``, ``coupling_passed:<bond>``,
+        ``qE_max_deg``,
         ``locked_empty_s``, ``shape_empty_s``; NaN where a run did not finish).
         ``df.attrs`` holds ``experiment``, ``interrupted`` and ``wall_time_s``.
 

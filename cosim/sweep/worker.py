@@ -322,7 +322,8 @@ def headline(result) -> dict:
     """The headline figures of a finished run.
 
     ``passed:<group>.<check>`` and ``margin_J:<group>.<check>`` for every
-    group check, ``residual_J:<bond>`` for every bond, and for a
+    group check, ``residual_J:<bond>`` (the energy the coupling created [J]) and
+    ``coupling_passed:<bond>`` (its coupling check) for every bond, and for a
     ``LeeLiController`` block: ``qE_max_deg`` (max |qE| over both joints [deg]),
     ``locked_empty_s`` and ``shape_empty_s`` (the first time E_locked, E_shape
     fall below 1e-3 J; NaN if never). With several controllers these three are
@@ -342,6 +343,8 @@ def headline(result) -> dict:
                 row[f"margin_J:{group}.{check}"] = float(c["margin_J"])
         for bond, b in audit["bonds"].items():
             row[f"residual_J:{bond}"] = float(b["residual_J"])
+            if "checks" in b:
+                row[f"coupling_passed:{bond}"] = bool(b["checks"]["coupling"]["passed"])
     controllers = [name for name, kind in result.block_types.items() if kind == CONTROLLER_TYPE]
     columns = set(result.columns)
     for name in controllers:
