@@ -136,3 +136,74 @@ def test_the_teleoperation_audit_shows_the_zero_order_hold_residual():
         assert 0 < b["residual_J"] and 0 < b["residual_fraction"] < 0.2, (bond, b)
     assert a["summary"]["passed"]
     assert a["groups"]["teleoperator"]["initial_storage_J"] == pytest.approx(4.0)
+
+
+@pytest.fixture(scope="module")
+def static_contact():
+    """The teleoperator in static contact with the stiff wall (the paper's Section VI-B)."""
+    r = cosim.load(ROOT / "experiments/contact_static.yaml", {"time.stop": 3.0}).run()
+    return r, r.audit()
+
+
+def test_the_contact_bond_finds_the_energy_the_wall_balance_lost(static_contact):
+    """Old rule: both sampled sides of the contact bond agree (summation by parts), and the
+    created energy showed only as the wall's balance residual. Now the bond shows it:
+    created + (wall's sampled energy in - storage - dissipation) is the slave's exact
+    integral minus its trapezoid, plus the summation-by-parts boundary terms."""
+    r, a = static_contact
+    bond, wall, tip = a["bonds"]["contact"], a["blocks"]["wall"], a["ports"]["slave.tip"]
+    assert bond["sides"]["admittance"] == {"port": "slave.tip", "view": "exact"}
+    assert bond["sides"]["impedance"] == {"port": "wall.contact", "view": "balance"}
+    old_wall = a["ports"]["wall.contact"]["energy_J"] - wall["stored_change_J"] \
+        - wall["dissipated_J"]
+    assert bond["residual_J"] > 0.05 * wall["dissipated_J"]       # created, and a lot
+    h = r.base_step
+    F, v = np.column_stack([r["wall.F[0]"], r["wall.F[1]"]]), \
+        np.column_stack([r["slave.v[0]"], r["slave.v[1]"]])
+    # What the old audit called the bond residual: slave.tip holds F_n against the
+    # trapezoid of v, wall.contact holds v_n+1 against the trapezoid of F; they differ
+    # only by the boundary terms of summation by parts.
+    boundary = 0.5 * h * (F[0] @ v[0] - F[-1] @ v[-1])
+    assert bond["metered_residual_J"] == pytest.approx(boundary, abs=1e-12 * bond["through_J"])
+    expected = tip["exact_minus_sampled_J"] + boundary
+    assert bond["residual_J"] + old_wall == pytest.approx(expected, abs=1e-9 * bond["through_J"])
+
+
+def test_the_controller_check_uses_what_the_plants_received(static_contact):
+    """(64) from the FMUs' own integrals of the controller torques, independent of the meter:
+    rho E_master + E_slave (energy the controller delivered) <= kappa_c(0) at every sample."""
+    r, a = static_contact
+    rho = a["groups"]["controller"]["weights"]["controller.master"]
+    delivered = -(rho * (r["master.E_actuator"] - r["master.E_actuator"][0])
+                  + (r["slave.E_actuator"] - r["slave.E_actuator"][0]))
+    margin = float(np.min(delivered + r["controller.kappa_c"][0]))
+    check = a["groups"]["controller"]["checks"]["passivity"]
+    assert check["margin_J"] == pytest.approx(margin, rel=1e-12)
+    assert check["sampled_margin_J"] != check["margin_J"]
+    # The controller's sampled ports are its own ledger: sum tau_k . qd_k T at its samples
+    ratio = int(round(0.002 / r.base_step))
+    ledger = 0.0
+    for side, w in (("master", rho), ("slave", 1.0)):
+        tau = np.column_stack([r[f"controller.tau_{side}[{i}]"] for i in range(2)])[:-1:ratio]
+        qd = np.column_stack([r[f"controller.qd_{side}[{i}]"] for i in range(2)])[:-1:ratio]
+        ledger -= w * float(np.sum(tau * qd)) * 0.002
+    sampled = rho * a["ports"]["controller.master"]["energy_J"] \
+        + a["ports"]["controller.slave"]["energy_J"]
+    assert sampled == pytest.approx(ledger, rel=1e-12)
+
+
+def test_a_balance_with_nothing_through_its_port_is_not_a_100_percent_residual(msd_path):
+    """A free msd FMU conserves its energy to round-off; with nothing crossing its port
+    the balance is scaled by the energy it holds, not by that round-off."""
+    a = cosim.loads(f"""
+time: {{start: 0, stop: 0.01, step: 0.001}}
+blocks:
+  plant:
+    fmu: {msd_path}
+    parameters: {{m: 1.0, k: 100.0, c: 0.0, x0: 0.1}}
+    energy: {{stored: E_stored}}
+    ports: {{flange: {{kind: LinearMechanicalPort, effort: F, flow: v}}}}
+""").run().audit()
+    balance = a["blocks"]["plant"]["checks"]["balance"]
+    assert balance["passed"] and abs(balance["fraction"]) < 1e-12
+    assert a["summary"]["warnings"] == []

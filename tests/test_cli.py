@@ -405,3 +405,30 @@ audit:
     assert not (out / "report.html").exists() and (out / "audit.json").exists()
     assert main(["audit", str(out)]) == 1
     assert main(["audit", str(tmp_path / "nothing")]) == 2
+
+
+def test_a_failed_coupling_check_warns_and_fails_only_under_strict(tmp_path, capsys):
+    """The oscillator under Jacobi creates energy: a warning with its cure, exit 0; with
+    --strict, exit 1, from cosim run and from cosim audit alike."""
+    diagram = tmp_path / "jacobi.yaml"
+    diagram.write_text("""
+time: {start: 0, stop: 2, step: 0.001}
+algorithm: jacobi
+blocks:
+  mass: {type: Mass, parameters: {m: 1.0, v0: 1.0}}
+  spring: {type: SpringDamper, parameters: {k: 400.0}}
+bonds:
+  - {between: [mass.flange, spring.flange], name: b}
+""")
+    out = tmp_path / "run"
+    assert main(["run", str(diagram), "--out", str(out), "--no-report", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert re.search(r"^bond  b  created [0-9.]+ J .*coupling FAIL$", text, re.MULTILINE)
+    assert re.search(r"^warning: bond b: the sampled coupling created .* cure: a smaller "
+                     r"time.step", text, re.MULTILINE)
+    assert json.loads((out / "audit.json").read_text())["summary"]["warnings"] == \
+        ["bonds.b.coupling", "blocks.spring.balance"]
+    assert main(["audit", str(out)]) == 0
+    assert main(["audit", str(out), "--strict"]) == 1
+    assert main(["run", str(diagram), "--out", str(out), "--force", "--no-report",
+                 "--quiet", "--strict"]) == 1

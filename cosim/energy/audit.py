@@ -25,7 +25,8 @@ one-port block, otherwise the meter.
   the largest |transfer| at any time;
 * blocks: energy delivered (the bond transfer at a bonded port, the exact or
   sampled energy at an open one) - change of storage - dissipation = balance
-  residual, checked against tolerance x the energy that went through;
+  residual, checked against tolerance x the energy that went through (at least
+  the largest |stored energy|);
 * groups: the weighted supply delivered through the boundary ports against minus
   the initial storage at every sample (energetic passivity (3); controller
   passivity (4)/(64) for a group holding the controller alone), with margin,
@@ -174,7 +175,9 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
         change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])
         residual = energy_in - change - lost
         through = sum(ports.through[p] for p in block.ports)
-        scale = through if through > 0 else max(abs(change), abs(lost))
+        # The energy that went through, floored by the energy the block holds, so that
+        # round-off in a block nothing crossed is not a 100 % residual.
+        scale = max(through, abs(change), abs(lost), float(np.max(np.abs(stored))))
         out[block.name] = {
             "energy_in_J": energy_in, "stored_change_J": change, "dissipated_J": lost,
             "balance_residual_J": residual, "through_J": through,
