@@ -67,13 +67,15 @@ def _incomplete(run: dict) -> str | None:
 
 
 def check_rows(audit: dict) -> list[dict]:
-    """One row per group check: group, check, passed, margin_J, t_min_s, violations (list)."""
+    """One row per group check: group, check, passed, margin_J, t_min_s, violations (list),
+    sampled_margin_J."""
     rows = []
     for group, g in audit.get("groups", {}).items():
         for check, c in g.get("checks", {}).items():
             rows.append({"group": group, "check": check, "passed": bool(c["passed"]),
                          "margin_J": c["margin_J"], "t_min_s": c["t_min_s"],
-                         "violations": list(c.get("violations", []))})
+                         "violations": list(c.get("violations", [])),
+                         "sampled_margin_J": c.get("sampled_margin_J")})
     return rows
 
 
@@ -168,7 +170,8 @@ def summary_text(audit: dict, run: dict) -> str:
 def _tables(audit: dict) -> dict:
     """The report's tables as (header, rows of cells); cells are strings."""
     checks = [[r["group"], r["check"], "PASS" if r["passed"] else "FAIL", fmt(r["margin_J"]),
-               fmt(r["t_min_s"]), str(len(r["violations"]))] for r in check_rows(audit)]
+               fmt(r["t_min_s"]), str(len(r["violations"])), fmt(r["sampled_margin_J"])]
+              for r in check_rows(audit)]
     ports = [[name, p["block"], p["kind"], p.get("output", "moving"), fmt(p["energy_J"]),
               fmt(p["exact_energy_J"]), p.get("view", "meter"), fmt(p.get("view_energy_J"))]
              for name, p in audit.get("ports", {}).items()]
@@ -188,7 +191,8 @@ def _tables(audit: dict) -> dict:
                if "checks" in b else "n/a"]
               for name, b in audit.get("blocks", {}).items()]
     return {
-        "checks": (["group", "check", "passed", "margin_J", "t_min_s", "violations"], checks),
+        "checks": (["group", "check", "passed", "margin_J", "t_min_s", "violations",
+                    "sampled_margin_J"], checks),
         "ports": (["port", "block", "kind", "output", "sampled_J", "exact_J", "view",
                    "view_J"], ports),
         "bonds": (["bond", "admittance / impedance (view)", "transfer_J", "net_J", "through_J",
@@ -200,9 +204,10 @@ def _tables(audit: dict) -> dict:
 
 _SECTIONS = (
     ("checks", "Passivity checks",
-     ("Weighted supply through each group's boundary plus its initial storage, at every "
-      "sample: the margin is the minimum, t_min_s its time, violations the number of "
-      "intervals below zero."),
+     ("Weighted supply through each group's boundary, as the neighbours delivered it, plus "
+      "its initial storage, at every sample: the margin is the minimum, t_min_s its time, "
+      "violations the number of intervals below zero; sampled_margin_J is the same minimum "
+      "on the group's own sampled ports."),
      "No checks: the diagram declares no `audit.groups`."),
     ("ports", "Ports",
      ("Sampled energy into each block through each power port (input held, output moving "

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from cosim.energy.report import _CSS, _figure, _png, fmt
+from cosim.sweep.worker import VERDICTS
 
 #: An axis with at most this many distinct values is shown as heatmap cells.
 MAX_LEVELS = 16
@@ -256,7 +257,7 @@ def _cell(column: str, value, finished: bool = True) -> tuple[str, str]:
     """(text, css class) of one table cell (``finished``: the run's status is ok)."""
     if column == "status":
         return str(value), "ok" if value == "ok" else "bad"
-    if column.startswith("passed:"):
+    if column.startswith(VERDICTS):
         if value is pd.NA or value is None or (isinstance(value, float) and math.isnan(value)):
             return "n/a", ""
         return ("PASS", "pass") if bool(value) else ("FAIL", "fail")

@@ -26,7 +26,7 @@ from cosim.errors import CosimError
 from cosim.result import atomic_path
 from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.points import Point, make_points
-from cosim.sweep.worker import abort_running, run_point
+from cosim.sweep.worker import VERDICTS, abort_running, run_point
 
 #: Status of a point that had not finished when the sweep was interrupted.
 INTERRUPTED = "interrupted"
@@ -122,7 +122,7 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
                                      for o in got], dtype="float64")
     for key in order:
         cells = [o.get(key) if o else None for o in got]
-        if key.startswith("passed:"):
+        if key.startswith(VERDICTS):
             data[key] = pd.Series(cells, dtype="boolean")
         else:
             data[key] = pd.Series([math.nan if c is None else float(c) for c in cells],

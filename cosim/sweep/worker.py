@@ -42,6 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
+#: Prefixes of the headline figures that are verdicts (True/False), not numbers.
+VERDICTS = ("passed:", "coupling_passed:")
+
 #: Block type whose headline figures (qE_max_deg, locked/shape_empty_s) rows carry.
 CONTROLLER_TYPE = "LeeLiController"
 
