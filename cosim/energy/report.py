@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.energy.audit import audit as compute
+from cosim.energy.spec import AuditSpec, PortSpec
 from cosim.result import atomic_path
 
 #: The block type whose panels (the paper's figures) the HTML report adds.
@@ -320,8 +322,6 @@ def _series(audit: dict, df, run: dict) -> dict:
     spec = run.get("audit_spec")
     if spec is None or df is None or len(df) < 2:
         return {"time": np.asarray(df["time"]) if df is not None else np.zeros(0)}
-    from cosim.energy.audit import audit as compute
-    from cosim.energy.spec import AuditSpec
     return compute(np.asarray(df["time"], dtype=float),
                    lambda c: np.asarray(df[c], dtype=float), AuditSpec.from_dict(spec))["series"]
 
@@ -433,7 +433,6 @@ def _partners(audit: dict, run: dict) -> dict:
 
 def _effort_columns(run: dict, port: str) -> list:
     """The effort columns of a port."""
-    from cosim.energy.spec import PortSpec
     for p in (run.get("audit_spec") or {}).get("ports", []):
         if p["name"] == port:
             return list(PortSpec(**p).effort)
