@@ -99,6 +99,9 @@ class Result:
         self.source = str(plan.diagram.source) if plan.diagram.source else None
         self.record_every = plan.record_every
         self.audit_spec = plan.audit_spec
+        #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
+        self.solver_stats = {b.name: stats for b in plan.blocks
+                             if (stats := getattr(b, "solver_stats", lambda: None)())}
         self._df = None
         self._audit = None
         self.set_engine("python", "", 0.0)
@@ -169,6 +172,7 @@ class Result:
             "engine_note": self.engine_note,
             "compile_time_s": self.compile_time,
             "port_energy_J": self.port_energy,
+            "model_exchange": self.solver_stats,
             "bonds": {name: ports for name, ports in self.bonds},
             "record_every": self.record_every,
             "audit_spec": self.audit_spec.to_dict(),

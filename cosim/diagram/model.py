@@ -41,6 +41,8 @@ class BlockSpec:
     energy: dict
     vectors: dict
     path: tuple
+    solver: str | None = None
+    tolerance: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,8 @@ class Diagram:
             out.append(BlockSpec(name, b.get("type"), fmu, dict(b.get("parameters") or {}),
                                  b.get("step"), dict(b.get("ports") or {}), b.get("fmi_type"),
                                  int(b.get("substeps", 1)), dict(b.get("energy") or {}),
-                                 dict(b.get("vectors") or {}), path))
+                                 dict(b.get("vectors") or {}), path, b.get("solver"),
+                                 b.get("tolerance")))
         return out
 
     @property

@@ -43,6 +43,9 @@ BLOCK = {
         "step": _positive,
         "fmi_type": {"enum": ["CoSimulation", "ModelExchange"]},
         "substeps": {"type": "integer", "minimum": 1},
+        "solver": {"enum": ["rk4", "rk45"]},
+        "tolerance": {"type": "object", "additionalProperties": False,
+                      "properties": {"relative": _positive, "absolute": _positive}},
         "ports": {"type": "object", "additionalProperties": POWER_PORT},
         "vectors": {"type": "object", "additionalProperties": {
             "type": "array", "items": {"type": "string"}, "minItems": 1}},

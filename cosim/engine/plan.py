@@ -164,12 +164,13 @@ class Plan:
                     block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
                                      spec.fmi_type, spec.substeps, spec.energy.get("stored"),
                                      spec.energy.get("dissipated"), spec.vectors,
-                                     spec.energy.get("passive_one_port", False))
+                                     spec.energy.get("passive_one_port", False),
+                                     spec.solver, spec.tolerance)
                 else:
                     cls = block_type(spec.type)
                     if spec.step is None and cls.default_step is not None:
                         step = self._default_step(cls, spec, problems)
-                    for key in ("ports", "vectors", "energy"):
+                    for key in ("ports", "vectors", "energy", "solver", "tolerance"):
                         if getattr(spec, key):
                             raise BlockConfigError(
                                 f"'{key}:' describes FMUs; native block type {spec.type} "

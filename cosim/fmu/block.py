@@ -68,6 +68,10 @@ class FmuBlock(Block):
         Which interface to use when the FMU offers both (default CoSimulation).
     substeps : int
         RK4 steps per communication step for model exchange.
+    solver : {"rk4", "rk45"} or None
+        Model exchange only: fixed-step RK4 (default) or adaptive Dormand-Prince 5(4).
+    tolerance : dict or None
+        ``{"relative": 1e-6, "absolute": 1e-8}`` (the defaults) for ``rk45``.
     stored_energy, dissipated_energy : str, optional
         Output variables carrying the stored and dissipated energy [J].
     passive_one_port : bool
@@ -83,11 +87,15 @@ class FmuBlock(Block):
 
     def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
                  substeps=1, stored_energy=None, dissipated_energy=None, vectors=None,
-                 passive_one_port=False):
+                 passive_one_port=False, solver=None, tolerance=None):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
         self.substeps = int(substeps)
+        self.solver = self._choose_solver(solver, tolerance)
+        tolerance = dict(tolerance or {})
+        self.rtol = float(tolerance.get("relative", 1e-6))
+        self.atol = float(tolerance.get("absolute", 1e-8))
         self._check_types()
         self.stored_energy = stored_energy
         self.dissipated_energy = dissipated_energy
@@ -181,6 +189,23 @@ class FmuBlock(Block):
                                    f"set fmi_type to {offered[0]}" if offered else None)
         return wanted
 
+    def _choose_solver(self, solver: str | None, tolerance: dict | None) -> str:
+        if self.fmi_type != "ModelExchange" and (solver or tolerance):
+            raise BlockConfigError(f"'solver:' and 'tolerance:' choose how cosim integrates a "
+                                   f"model-exchange FMU; {self.fmu_path.name} runs as "
+                                   f"{self.fmi_type} and integrates itself", None,
+                                   "set fmi_type: ModelExchange, or remove them")
+        if tolerance and (solver or "rk4") == "rk4":
+            raise BlockConfigError("'tolerance:' sets the error control of solver: rk45; "
+                                   "rk4 takes fixed substeps", None,
+                                   "set solver: rk45, or use substeps: N with rk4")
+        return solver or "rk4"
+
+    def solver_stats(self) -> dict | None:
+        """Model exchange: the solver, its accepted steps, events and rejected steps."""
+        stats = getattr(self.instance, "solver_stats", None)
+        return stats() if stats else None
+
     def _check_types(self) -> None:
         if not self.iface.fmi_version.startswith("3"):
             return
@@ -220,7 +245,7 @@ class FmuBlock(Block):
             self.instance = Fmi2CoSimulation(self.iface, self._unzip_dir, self.name)
         else:
             self.instance = Fmi2ModelExchange(self.iface, self._unzip_dir, self.name,
-                                              self.substeps)
+                                              self.substeps, self.solver, self.rtol, self.atol)
         self._u = u
         self._x_ptr = pointer(x) if x.size else None
         self._model_exchange = self.fmi_type == "ModelExchange"

@@ -27,6 +27,7 @@ from fmpy.fmi2 import (
 )
 
 from cosim.fmu.log import FmiCallError, FmuLog
+from cosim.fmu.me_integrator import SOLVERS, MeWork, me_failure, me_functions, me_integrate
 
 try:  # formats the printf-style arguments of FMI 2 log messages natively
     from fmpy.logging import addLoggerProxy
@@ -170,44 +171,41 @@ class Fmi2CoSimulation(Fmi2Instance):
 
 
 class Fmi2ModelExchange(Fmi2Instance):
-    """FMI 2.0 model exchange, integrated by cosim with classical RK4.
+    """FMI 2.0 model exchange, integrated by cosim (:mod:`cosim.fmu.me_integrator`).
 
     Parameters
     ----------
     substeps : int
-        RK4 steps per communication step.
+        RK4 steps per communication step (``solver: rk4``).
+    solver : {"rk4", "rk45"}
+        Fixed-step classical RK4, or Dormand-Prince 5(4) with error control.
+    rtol, atol : float
+        Tolerances of ``rk45``.
 
     Notes
     -----
-    Step and time events are handled at the end of the communication step in
-    which they occur, and state events when an event indicator changed sign
-    over the step (no root finding): the event is located to within one
-    communication step.
+    State events are located inside the step (Illinois on re-integrations of
+    the step), time events end a step at their time, step events are taken
+    where the FMU asks for them; the Python and the compiled loop call the
+    same compiled integrator, so they give the same bits.
     """
 
-    def __init__(self, iface, unzip_dir, instance_name, substeps: int = 1):
+    def __init__(self, iface, unzip_dir, instance_name, substeps: int = 1,
+                 solver: str = "rk4", rtol: float = 1e-6, atol: float = 1e-8):
         super().__init__(iface, unzip_dir, instance_name, "ModelExchange")
         dll = self.fmu.dll
         self.nx = iface.n_states
         self.nz = iface.n_event_indicators
         self.substeps = substeps
+        self.solver = solver
         self._set_time = dll.fmi2SetTime
         self._set_states = dll.fmi2SetContinuousStates
-        self._get_derivatives = dll.fmi2GetDerivatives
-        self._k = np.zeros((4, self.nx))
-        self._xs = np.zeros(self.nx)
-        self._kp = [pointer(self._k[i]) for i in range(4)]
-        self._xs_p = pointer(self._xs)
-        self._z = np.zeros(self.nz)
-        self._z_old = np.zeros(self.nz)
         self._event_info = fmi2EventInfo()
-        self._enter_event = c_int()
-        self._terminate = c_int()
-
-    def _derivatives(self, t: float, x_ptr, k: int) -> None:
-        self.check(self._set_time(self._c, t), "fmi2SetTime")
-        self.check(self._set_states(self._c, x_ptr, self.nx), "fmi2SetContinuousStates")
-        self.check(self._get_derivatives(self._c, self._kp[k], self.nx), "fmi2GetDerivatives")
+        self.work = MeWork(self.nx, self.nz, self._event_info, substeps, SOLVERS[solver],
+                           rtol, atol)
+        self.functions = me_functions(dll)
+        self._work_args = self.work.arguments()
+        self._c_int = ctypes.cast(self._c, ctypes.c_void_p).value
 
     def exit_initialization(self) -> None:
         super().exit_initialization()
@@ -215,8 +213,8 @@ class Fmi2ModelExchange(Fmi2Instance):
         self.check(self.fmu.dll.fmi2EnterContinuousTimeMode(self._c),
                    "fmi2EnterContinuousTimeMode")
         if self.nz:
-            self.check(self.fmu.dll.fmi2GetEventIndicators(self._c, pointer(self._z_old),
-                                                           self.nz), "fmi2GetEventIndicators")
+            self.check(self.fmu.dll.fmi2GetEventIndicators(
+                self._c, pointer(self.work.z_old), self.nz), "fmi2GetEventIndicators")
 
     def _event_iteration(self) -> None:
         info = self._event_info
@@ -238,47 +236,13 @@ class Fmi2ModelExchange(Fmi2Instance):
         if self.nx:
             self.check(self._set_states(self._c, x_ptr, self.nx), "fmi2SetContinuousStates")
 
-    def integrate(self, t: float, h: float, x: np.ndarray, x_ptr) -> None:
-        """Advance the states ``x`` (in place) from ``t`` to ``t + h`` [s]."""
-        m = self.substeps
-        dt = h / m
-        k, xs, xs_p = self._k, self._xs, self._xs_p
-        for i in range(m):
-            ti = t + i * dt
-            t_next = t + h if i + 1 == m else ti + dt
-            if self.nx:
-                self._derivatives(ti, x_ptr, 0)
-                np.multiply(k[0], 0.5 * dt, out=xs)
-                xs += x
-                self._derivatives(ti + 0.5 * dt, xs_p, 1)
-                np.multiply(k[1], 0.5 * dt, out=xs)
-                xs += x
-                self._derivatives(ti + 0.5 * dt, xs_p, 2)
-                np.multiply(k[2], dt, out=xs)
-                xs += x
-                self._derivatives(ti + dt, xs_p, 3)
-                x += (dt / 6.0) * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
-            self.prepare_output(t_next, x_ptr)
-            self._after_step(t_next, x)
+    def integrate(self, t: float, h: float, x: np.ndarray, x_ptr=None) -> None:
+        """Advance the states ``x`` (in place) from ``t`` to ``t + h`` [s], events included."""
+        code, status = me_integrate(self.functions, self._c_int, t, h, x, *self._work_args)
+        if code >= 0:
+            raise FmiCallError(me_failure(code), status, self.log)
 
-    def _after_step(self, t_end: float, x: np.ndarray) -> None:
-        dll = self.fmu.dll
-        self.check(dll.fmi2CompletedIntegratorStep(self._c, fmi2True, byref(self._enter_event),
-                                                   byref(self._terminate)),
-                   "fmi2CompletedIntegratorStep")
-        event = self._enter_event.value == fmi2True
-        info = self._event_info
-        if info.nextEventTimeDefined == fmi2True and t_end >= info.nextEventTime:
-            event = True
-        if self.nz:
-            self.check(dll.fmi2GetEventIndicators(self._c, pointer(self._z), self.nz),
-                       "fmi2GetEventIndicators")
-            if np.any(np.signbit(self._z) != np.signbit(self._z_old)):
-                event = True
-            self._z_old[:] = self._z
-        if event:
-            self.check(dll.fmi2EnterEventMode(self._c), "fmi2EnterEventMode")
-            self._event_iteration()
-            self.check(dll.fmi2EnterContinuousTimeMode(self._c), "fmi2EnterContinuousTimeMode")
-            if info.valuesOfContinuousStatesChanged == fmi2True and self.nx:
-                self.read_states(x)
+    def solver_stats(self) -> dict:
+        """Accepted steps, events and rejected steps so far."""
+        steps, events, rejected = (int(v) for v in self.work.stats)
+        return {"solver": self.solver, "steps": steps, "events": events, "rejected": rejected}

@@ -48,6 +48,20 @@
  *                     completed step, end_of_step = 1).  Use it for discrete
  *                     bookkeeping (step counters, sampled sums, ...).
  *
+ *   event_indicators(v, z)   optional (NULL when nz = 0).  Write the nz
+ *                     event indicators z[j] from time, states, inputs and
+ *                     parameters (called after derivatives() and outputs()).
+ *                     A state event happens where one changes sign.
+ *   event(v, states_changed)  optional.  Called in Model Exchange by
+ *                     fmi2NewDiscreteStates, at the event instant the
+ *                     importer located: update discrete variables and re-init
+ *                     states (a bounce: v = -e v), and set *states_changed = 1
+ *                     when a continuous state was changed.
+ *   next_event_time(v)  optional.  The time of the model's next time event
+ *                     [s], or a negative number when none is pending; read by
+ *                     fmi2NewDiscreteStates (nextEventTime), so the importer
+ *                     ends a step exactly there and calls event().
+ *
  * Co-Simulation integrates with classical fixed-step RK4: every
  * communication step h is split into n exactly equal substeps h/n, where n
  * is the Integer parameter at integer vr `n_substeps_vr` (n >= 1).
@@ -84,6 +98,10 @@ typedef struct cosim_model {
     int  (*derivatives)(cosim_vars *v);
     int  (*outputs)(cosim_vars *v);
     int  (*after_substep)(cosim_vars *v, double dt, int end_of_step); /* or NULL */
+    size_t nz;                     /* number of event indicators (Model Exchange) */
+    int  (*event_indicators)(cosim_vars *v, double *z);                /* or NULL */
+    int  (*event)(cosim_vars *v, int *states_changed);                 /* or NULL */
+    double (*next_event_time)(cosim_vars *v);                          /* or NULL */
 } cosim_model;
 
 /* Defined by the model source file. */

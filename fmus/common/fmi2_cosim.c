@@ -239,13 +239,30 @@ fmi2Status fmi2EnterEventMode(fmi2Component c)
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
 {
+    int changed = 0;
     REQUIRE_INSTANCE;
+    if (INST->model->event) {
+        if (cosim_refresh(INST, "NewDiscreteStates") != COSIM_OK) return fmi2Error;
+        if (INST->model->event(&INST->vars, &changed)) {
+            cosim_log(INST, COSIM_ERROR, "fmi2NewDiscreteStates: %s failed at t = %.17g s",
+                      INST->model->name, INST->vars.r[0]);
+            return fmi2Error;
+        }
+        INST->dirty = 1;
+    }
     eventInfo->newDiscreteStatesNeeded = fmi2False;
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
-    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
     eventInfo->nextEventTimeDefined = fmi2False;
     eventInfo->nextEventTime = 0.0;
+    if (INST->model->next_event_time) {
+        double next = INST->model->next_event_time(&INST->vars);
+        if (next >= 0.0) {
+            eventInfo->nextEventTimeDefined = fmi2True;
+            eventInfo->nextEventTime = next;
+        }
+    }
     return fmi2OK;
 }
 
@@ -285,12 +302,21 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
 {
-    UNUSED(eventIndicators);
     REQUIRE_INSTANCE;
+    if (ni != INST->model->nz) {
+        cosim_log(INST, COSIM_ERROR, "fmi2GetEventIndicators: %s has %lu event indicators, "
+                  "got ni = %lu", INST->model->name, (unsigned long)INST->model->nz,
+                  (unsigned long)ni);
+        return fmi2Error;
+    }
     if (ni == 0) return fmi2OK;
-    cosim_log(INST, COSIM_ERROR, "fmi2GetEventIndicators: %s has 0 event indicators, got ni = %lu",
-              INST->model->name, (unsigned long)ni);
-    return fmi2Error;
+    if (cosim_refresh(INST, "GetEventIndicators") != COSIM_OK) return fmi2Error;
+    if (INST->model->event_indicators(&INST->vars, eventIndicators)) {
+        cosim_log(INST, COSIM_ERROR, "fmi2GetEventIndicators: %s failed at t = %.17g s",
+                  INST->model->name, INST->vars.r[0]);
+        return fmi2Error;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)

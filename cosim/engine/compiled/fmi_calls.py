@@ -21,8 +21,10 @@ from ctypes import CFUNCTYPE, c_bool, c_double, c_int, c_size_t
 
 import numpy as np
 
-from cosim.engine.compiled.model_exchange import FUNCTIONS as ME_FUNCTIONS
-from cosim.engine.compiled.model_exchange import me_arguments
+from cosim.fmu.me_integrator import EXTRA_CODES as ME_EXTRA_CODES
+from cosim.fmu.me_integrator import FUNCTIONS as ME_FUNCTIONS
+from cosim.fmu.me_integrator import SETTINGS as ME_SETTINGS
+from cosim.fmu.me_integrator import WORK as ME_WORK
 from cosim.engine.views import offset_in
 
 #: fmi2{Get,Set}{Real,Integer,Boolean}(c, vr*, n, values*)
@@ -43,7 +45,7 @@ _TYPE_NAMES = {2: {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"},
 FUNCTIONS = tuple(f"fmi{v}{verb}{t}" for v in (2, 3) for t in _TYPE_NAMES[v].values()
                   for verb in ("Set", "Get")) + (
     "fmi2DoStep", "fmi3DoStep", "fmi3DoStep (terminateSimulation)") + tuple(
-    name for name, _ in ME_FUNCTIONS) + ("fmi2NewDiscreteStates (terminateSimulation)",)
+    name for name, _ in ME_FUNCTIONS) + ME_EXTRA_CODES
 #: Where the codes of the model-exchange helpers (0, 1, ...) start in FUNCTIONS.
 ME_BASE = FUNCTIONS.index(ME_FUNCTIONS[0][0])
 
@@ -88,10 +90,11 @@ class FmuLowering:
                 self.args[arg] = values(_address(getattr(dll, name)))
                 self.functions[arg] = name
         self.model_exchange = block.model_exchange
-        if self.model_exchange:  # integrated by cosim's RK4, as in the Python loop
-            me = me_arguments(inst)
-            self.substeps = me.pop("substeps")
-            self.args.update({f"M{i}_{name}": value for name, value in me.items()})
+        if self.model_exchange:  # cosim's integrator, the one the Python loop calls
+            work = inst.work
+            self.args[f"M{i}_f"] = inst.functions
+            self.args.update({f"M{i}_{name}": getattr(work, name) for name in ME_WORK})
+            self.settings = ", ".join(repr(getattr(work, name)) for name in ME_SETTINGS)
             at = offset_in(slot.x, x)
             self.views = [f"x{i} = x[{at}:{at + slot.x.size}]"]
         else:
@@ -198,9 +201,9 @@ class FmuLowering:
             for ch in self.writes:
                 lines += self._values("set", ch)
         if self.model_exchange:
+            work = ", ".join(f"M{i}_{name}" for name in ME_WORK)
             lines += self._me_call(
-                f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, M{i}_k, M{i}_xs, M{i}_z, "
-                f"M{i}_z_old, M{i}_info, M{i}_next_event, M{i}_flags, {self.substeps})")
+                f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, {work}, {self.settings})")
         elif self.version == 3:
             lines += self._call(f"F{i}_doStep", t, h, "True", f"B{i}.ctypes.data",
                                 f"B{i}.ctypes.data + 1", f"B{i}.ctypes.data + 2",
@@ -214,7 +217,7 @@ class FmuLowering:
 
     def key(self) -> str:
         """What of this FMU shapes the generated code (not its addresses)."""
-        me = f"me{self.substeps}" if self.model_exchange else "cs"
+        me = f"me({self.settings})" if self.model_exchange else "cs"
         return (f"fmi{self.version}:{me}:{self.inputs_change}:{self.inputs_feed_outputs}:"
                 f"{self.writes}:{self.reads}")
 
