@@ -27,7 +27,7 @@
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
-    <Unit name="1/m"><BaseUnit m="-1"/></Unit>
+    <Unit name="1/s"><BaseUnit s="-1"/></Unit>
   </UnitDefinitions>
 
   <LogCategories>
@@ -63,8 +63,8 @@
       <Real unit="m/s2" derivative="8"/></ScalarVariable>
     <!-- 11 --><ScalarVariable name="t_bounce" valueReference="10" causality="output" variability="discrete" initial="calculated" description="time of the last bounce (the event instant the importer located; -1 before the first)">
       <Real unit="s"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="drag" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="quadratic air drag d: der(v) = -g - d v |v|">
-      <Real unit="1/m" start="0" min="0"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="drag" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="linear air drag d: der(v) = -g - d v">
+      <Real unit="1/s" start="0" min="0"/></ScalarVariable>
     <!-- 13 --><ScalarVariable name="t_kick" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="time of a kick (a time event); negative: none">
       <Real unit="s" start="-1"/></ScalarVariable>
     <!-- 14 --><ScalarVariable name="v_kick" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="velocity the kick adds">

@@ -1,10 +1,11 @@
 /*
  * bouncing_ball_model.c -- a ball under gravity bouncing on the ground h = 0.
  *
- *   h' = v,  v' = -g - d v |v|;   at h = 0 with v < 0:  v := -e v
+ *   h' = v,  v' = -g - d v;   at h = 0 with v < 0:  v := -e v
  *
- * (d >= 0 a quadratic air drag [1/m], 0 by default: then the flight is a
- * parabola that RK4 integrates exactly, and only locating the events errs).
+ * (d >= 0 a linear air drag [1/s], 0 by default: then the flight is a
+ * parabola that RK4 integrates exactly, and only locating the events errs;
+ * with drag the right-hand side stays smooth, so RK4 keeps its order).
  * A kick at t_kick (a time event, when t_kick >= 0) adds v_kick to v.
  *
  * One event indicator, z = h: the importer locates where it changes sign
@@ -16,8 +17,6 @@
  * Closed form for tests: the first impact at t1 = (v0 + sqrt(v0^2 + 2 g h0)) / g
  * with speed w1 = sqrt(v0^2 + 2 g h0), then flights of 2 e^k w1 / g.
  */
-#include <math.h>
-
 #include "cosim_model.h"
 
 /* Real variables: vr = index. */
@@ -33,7 +32,7 @@ enum {
     R_DER_H,     /* 8  der(h) */
     R_DER_V,     /* 9  der(v) */
     R_T_BOUNCE,  /* 10 time of the last bounce [s], output */
-    R_DRAG,      /* 11 quadratic drag d [1/m], parameter */
+    R_DRAG,      /* 11 linear drag d [1/s], parameter */
     R_T_KICK,    /* 12 time of the kick [s] (< 0: none), parameter */
     R_V_KICK,    /* 13 velocity the kick adds [m/s], parameter */
     N_REAL
@@ -91,7 +90,7 @@ static int derivatives(cosim_vars *v)
         return 0;
     }
     r[R_DER_H] = r[R_V];
-    r[R_DER_V] = -r[R_G] - r[R_DRAG] * r[R_V] * fabs(r[R_V]);
+    r[R_DER_V] = -r[R_G] - r[R_DRAG] * r[R_V];
     return 0;
 }
 
