@@ -61,13 +61,14 @@ H0, G, E, V_MIN = 1.0, 9.81, 0.7, 0.1
 DRAG = 0.5
 DRAG_STRONG = 10.0  # errors large enough to show the order up to 16 substeps
 REF_SUBSTEPS = 256
+RK45_STEP = 0.1  # rk45 never steps past a communication point: give it room
 OUTPUTS = ["h", "t_bounce", "n_bounces"]
 
 
 # --------------------------------------------------------------------- runs
 
 def diagram_text(drag: float, engine: str = "python", substeps: int | None = 1,
-                 rtol: float | None = None) -> str:
+                 rtol: float | None = None, step: float = STEP) -> str:
     """The YAML of the ball alone: RK4 with ``substeps`` or, with ``rtol``, rk45."""
     if rtol is None:
         solver = f"substeps: {substeps}"
@@ -75,7 +76,7 @@ def diagram_text(drag: float, engine: str = "python", substeps: int | None = 1,
         solver = (f"solver: rk45\n    tolerance: {{relative: {rtol:.1e}, "
                   f"absolute: {rtol / 100:.1e}}}")
     return f"""
-time: {{start: 0, stop: {STOP}, step: {STEP}}}
+time: {{start: 0, stop: {STOP}, step: {step}}}
 engine: {engine}
 blocks:
   ball:
@@ -87,9 +88,9 @@ blocks:
 
 
 def run_cosim(drag: float, engine: str = "python", substeps: int | None = 1,
-              rtol: float | None = None) -> dict:
+              rtol: float | None = None, step: float = STEP) -> dict:
     """One cosim run: h and t_bounce at the communication points, the solver's counts."""
-    r = cosim.loads(diagram_text(drag, engine, substeps, rtol)).run()
+    r = cosim.loads(diagram_text(drag, engine, substeps, rtol, step)).run()
     if not r.ok:
         raise RuntimeError(f"cosim run failed: {r.error}")
     stats = r.solver_stats["ball"]
@@ -248,21 +249,21 @@ def main() -> None:
           f"({len(bounce_times(strong['t_bounce']))} bounces): errors well above the floor")
     rk4_table(DRAG_STRONG, strong)
 
-    # 3. drag 0.5, rk45 against the same reference
-    print(f"\n3. drag {DRAG:g}: rk45 (absolute tolerance = relative / 100) against the "
-          "reference")
+    # 3. drag 0.5, rk45 against the same reference, communicating every RK45_STEP
+    every = int(round(RK45_STEP / STEP))
+    print(f"\n3. drag {DRAG:g}: rk45 (absolute tolerance = relative / 100) at a "
+          f"{RK45_STEP:g} s communication step, against the reference")
     print(f"  {'rtol':>8} {'max|h err| [m]':>15} {'max|t_b err| [s]':>17} {'steps':>7} "
           f"{'rejected':>9} {'events':>7}")
-    rows = []
     for rtol in (1e-4, 1e-6, 1e-8, 1e-10):
-        out = run_cosim(DRAG, substeps=None, rtol=rtol)
-        eh, et, note = errors(out, ref["h"], tb_ref)
-        rows.append((out["steps"], out["rejected"], eh))
+        out = run_cosim(DRAG, substeps=None, rtol=rtol, step=RK45_STEP)
+        eh = float(np.max(np.abs(out["h"] - ref["h"][::every])))
+        # t_bounce is sampled every 0.1 s: it shows the last bounce of each step only
+        et = max(min(abs(t - r) for r in tb_ref) for t in bounce_times(out["t_bounce"]))
         print(f"  {rtol:8.0e} {eh:15.3e} {et:17.3e} {out['steps']:>7} {out['rejected']:>9} "
-              f"{out['events']:>7}{note}")
-    if len(set(rows)) == 1 and rows[0][1] == 0:
-        print("  (all the same: rk45 never steps past a communication point, and at 0.01 s "
-              "its error\n   estimate stays below even the tightest tolerance)")
+              f"{out['events']:>7}")
+    print("  (t_b: the bounces visible at the communication points, against the nearest "
+          "reference bounce)")
 
     # 4. timing
     def cosim_call(engine: str) -> tuple[float, float]:
