@@ -5,12 +5,16 @@
 >>> result.df.head()
 """
 
-from cosim.block import Block, BlockConfigError, PowerPortDecl
-from cosim.blocks import register_block
-from cosim.diagram.load import load, loads
-from cosim.diagram.model import Diagram
-from cosim.errors import CosimError, DiagramError, FmuError, SimulationError
-from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal
+from cosim.numba_cache import place_numba_cache
+
+place_numba_cache()  # before any cached kernel is defined
+
+from cosim.block import Block, BlockConfigError, PowerPortDecl  # noqa: E402
+from cosim.blocks import register_block  # noqa: E402
+from cosim.diagram.load import load, loads  # noqa: E402
+from cosim.diagram.model import Diagram  # noqa: E402
+from cosim.errors import CosimError, DiagramError, FmuError, SimulationError  # noqa: E402
+from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal  # noqa: E402
 
 __version__ = "0.1.0"
 
