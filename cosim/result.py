@@ -99,6 +99,11 @@ class Result:
         self.source = str(plan.diagram.source) if plan.diagram.source else None
         self.record_every = plan.record_every
         self.audit_spec = plan.audit_spec
+        #: What the experiment says the paper reports (its ``paper:`` section), and the
+        #: controller parameters the report's paper comparison needs.
+        self.paper = plan.diagram.doc.data.get("paper")
+        self.parameters = {b.name: dict(b.parameters) for b in plan.diagram.blocks
+                           if b.type == "LeeLiController"}
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
                              if (stats := getattr(b, "solver_stats", lambda: None)())}
@@ -176,6 +181,8 @@ class Result:
             "bonds": {name: ports for name, ports in self.bonds},
             "record_every": self.record_every,
             "audit_spec": self.audit_spec.to_dict(),
+            "paper": self.paper,
+            "parameters": self.parameters,
             "versions": _versions(),
         }
 

@@ -6,8 +6,45 @@
 include: ../diagrams/teleop/lee_li_contact.yaml
 description: static hard contact, accurate force sensing
 time: {start: 0.0, stop: 6.0, step: 0.0005}
+paper:                          # what the paper reports (the report compares)
+  figure: Section VI-B, static contact before the delay
+  contact_end: 4.0
+  after: 3.0
+  claims:
+    qE_max_deg: 0.2               # "coordination error under 0.2 deg" (PAPER_NOTES item 9)
+    force_ratio: 6.2              # measured Cartesian force scaling
+    predicted_ratio: 5.6          # rho L_s / L_m
 blocks:
+  controller:
+    parameters:
+      # The paper gives no coordination gains, flywheel sizes or region C constants; each
+      # is derived here (cosim/teleop/tuning.py; tests/test_experiments_contact.py checks
+      # these numbers against the derivation):
+      # - Coordination (29): a critically damped shape system (zeta = 1) with a bandwidth
+      #   of 5 Hz on the proximal and 10 Hz on the distal joint at the contact pose
+      #   q1 = q2 = (0.343, 1.145) rad, where M_E (17) = [[1.035, 0.135], [0.135, 0.106]]
+      #   kg m^2: Kp = omega^2 M_E[i,i], Kv = 2 zeta omega M_E[i,i]. Softer gains (the
+      #   testbed's 1.2 / 2.7 Hz) let the delayed contact pull the robots 4-10 deg apart,
+      #   the paper reports under 0.5 deg.
+      Kp: [1021.4, 420.14]        # [N m/rad]
+      Kv: [65.022, 13.373]        # [N m s/rad]
+      # - Region C (76): delta_v = sqrt(lambda_min(M_E) / 2) (77); gamma = half the slowest
+      #   decay rate Kv_i / (2 M_E[i,i]) of the shape system (34); epsilon = gamma / 2 (31).
+      gamma: 15.708               # [1/s]
+      delta_v: 0.20863            # [sqrt(kg) m]
+      epsilon: 7.854              # [1/s]
+      # - D_max >= |F_E + T_PE| at every sample (40): 35.8 N m is the largest the 35 ms
+      #   experiment produces (21.6 N m in static contact at 49 N); 50 N m leaves 40 %.
+      D_max: 50.0                 # [N m]
+      # - Shape flywheel (78): with these constants region C needs 7.9 J at the largest
+      #   Lyapunov value of the 35 ms experiment (V = 0.067 J); twice that keeps p(t) = 1.
+      E_shape0: 15.0              # [J]
+      # - The locked flywheel keeps the testbed's 2 J: the episode the paper shows (the
+      #   inertia scaling draining it until the contact is stable again) needs it to empty.
   wall:
-    # Wall damping 60 N s/m: the contact settles within a second without delay, yet a
-    # 35 ms sensing delay destabilises it (at 100 N s/m it would not).
-    parameters: {damping: 60.0}
+    # Wall damping 100 N s/m: with the gains above the static contact settles (its force
+    # ringing below 1 N by 3.5 s, below 0.2 N by 5 s), also with the controller's models
+    # 20 % off (model_uncertainty.yaml; at 60 N s/m that contact rings at 100 N for
+    # seconds), yet a 35 ms sensing delay destabilises it (at 150 N s/m the instability
+    # grows so slowly that the locked flywheel lasts until 10 s).
+    parameters: {damping: 100.0}

@@ -25,10 +25,11 @@ CONTACT = ["contact_static", "contact_delay_35ms", "contact_delay_350ms", "model
            "model_uncertainty_delay_35ms", "no_passive_implementation"]
 MASTER_LINKS, SLAVE_LINKS, RHO = (0.14, 0.14), (0.38, 0.36), 15.0
 #: When the force-sensing delay switches on [s] (None: never).
-DELAY_AT = {"contact_delay_35ms": 3.5, "contact_delay_350ms": 3.5,
-            "model_uncertainty_delay_35ms": 3.5, "no_passive_implementation": 3.5}
+DELAY_AT = {"contact_delay_35ms": 5.5, "contact_delay_350ms": 5.5,
+            "model_uncertainty_delay_35ms": 5.5, "no_passive_implementation": 5.5}
 #: When the human lets go in each experiment [s] (the end of its contact).
-RELEASE = {"contact_delay_350ms": 23.5}
+RELEASE = {"contact_delay_35ms": 11.5, "contact_delay_350ms": 23.5,
+           "model_uncertainty_delay_35ms": 11.5, "no_passive_implementation": 11.5}
 
 
 def vec(r, name: str) -> np.ndarray:
@@ -89,6 +90,27 @@ def contact_figures(r, static=(2.5, 3.4), delay_at: float | None = 3.5,
         a["summary"]["passed"],
         {g: v["initial_storage_J"] for g, v in a["groups"].items()},
         generated / storage if storage else float("nan"))
+
+
+def spread_N(r, begin: float, end: float) -> float:
+    """Peak-to-peak of the wall's normal force over [begin, end) [N]."""
+    t, force = r.times, -r["wall.F[1]"]
+    m = (t >= begin) & (t < end)
+    return float(force[m].max() - force[m].min())
+
+
+def unstable_windows(r, begin: float, end: float, level_N: float,
+                     window: float = 0.5) -> list[float]:
+    """Starts [s] of the ``window``-long windows in [begin, end) whose contact force
+    peak-to-peak exceeds ``level_N``."""
+    return [float(a) for a in np.arange(begin, end - window + 1e-9, window)
+            if spread_N(r, a, a + window) > level_N]
+
+
+def first_time(r, column: str, below: float, after: float = 0.0) -> float | None:
+    """First sample time [s] after ``after`` where ``column`` < ``below``, or None."""
+    hit = np.flatnonzero((r[column] < below) & (r.times > after))
+    return float(r.times[hit[0]]) if hit.size else None
 
 
 def run(name: str, overrides: dict | None = None):

@@ -18,12 +18,14 @@ from .conftest import ROOT
 #: Experiment -> stop time [s] that covers its events.
 EXPERIMENTS = {
     "contact_static": 2.0,
-    "contact_delay_35ms": 4.5,
-    "contact_delay_350ms": 4.5,
+    "contact_delay_35ms": 6.0,
+    "contact_delay_35ms_mild": 6.0,
+    "contact_delay_35ms_aggressive": 6.0,
+    "contact_delay_350ms": 6.0,
     "model_uncertainty": 2.0,
-    "model_uncertainty_delay_35ms": 4.5,
-    "no_passive_implementation": 4.5,
-    "pvfc_energy": 6.84,
+    "model_uncertainty_delay_35ms": 6.0,
+    "no_passive_implementation": 6.0,
+    "pvfc_energy": 15.0,
     "tool_rendering": 4.0,
 }
 

@@ -4,10 +4,10 @@ energetic passivity of PVFC (Fig. 6).
 experiments/tool_rendering.yaml: the operator slides the teleoperator along the edge of
 an elliptic potential field in the slave's plane, lets go, PVFC brings it onto the
 path (distal joint at -90 deg) with no human force, then the hand presses the slave on
-the wall. experiments/pvfc_energy.yaml: two releases from the same pose, with a 30 N
-push (the file) and a 7 N push (PUSH_7N below, the overrides the file documents); PVFC
-keeps the locked kinetic energy each push gave, so the path speeds are in the ratio
-sqrt(E_30 / E_7).
+the wall. experiments/pvfc_energy.yaml: one run, two releases from the same pose, a
+30 N push and then a 7 N push, each caught at the end of the path and carried back
+with PVFC off; PVFC keeps the locked kinetic energy each push gave, so the path speeds
+are in the ratio sqrt(E_30 / E_7).
 """
 
 from __future__ import annotations
@@ -32,21 +32,6 @@ SLAVE = (3.74, 0.2095, 0.286)
 L_SLAVE = (0.38, 0.36)                 # [m]
 Q2_PATH = -math.pi / 2                 # the paper's path: distal joint at -90 deg relative
 
-# The 7 N release: the 30 N push scaled by 7/30, the catch moved to when that slower
-# path reaches the same catch pose (as in the header of pvfc_energy.yaml).
-START, CATCH = [-0.00289, -0.19797], [0.19723, -0.01725]
-PUSH_7N = {
-    "blocks.human.parameters.phases": [
-        {"from": 0.5, "to": 0.55, "mode": "release", "push": [5.4759, 4.3605]},
-        {"from": 0.55, "to": 6.19, "mode": "release"}],
-    "blocks.human.parameters.waypoints": [
-        {"t": 0.5, "p": START}, {"t": 6.19, "p": CATCH}, {"t": 6.69, "p": CATCH},
-        {"t": 8.69, "p": [0.14, -0.14]}, {"t": 10.69, "p": START}],
-    "events.0.at": 6.19,
-    "time.stop": 11.19,
-}
-
-
 def locked_inertia(q1, q2):
     """M_L = rho M1 + M2 [kg m^2] (17), from the plants' inertia parameters."""
     return RHO * kinematics.inertia(q1, *MASTER) + kinematics.inertia(q2, *SLAVE)
@@ -55,8 +40,8 @@ def locked_inertia(q1, q2):
 class Run:
     """One experiment run with the arrays the checks need."""
 
-    def __init__(self, path, overrides=None):
-        diagram = cosim.load(path, overrides or {})
+    def __init__(self, path):
+        diagram = cosim.load(path)
         self.controller = diagram.doc.data["blocks"]["controller"]["parameters"]
         self.pvfc_events = [(float(e["at"]), float(e["value"]))
                             for e in diagram.doc.data.get("events") or []
@@ -101,13 +86,8 @@ def tool():
 
 
 @pytest.fixture(scope="module")
-def push30():
+def pvfc():
     return Run(PVFC)
-
-
-@pytest.fixture(scope="module")
-def push7():
-    return Run(PVFC, PUSH_7N)
 
 
 # ------------------------------------------------------------------ tool rendering
@@ -177,9 +157,21 @@ def test_tool_rendering_audit_passes(tool):
 
 # ------------------------------------------------------------------ PVFC energy
 
-PUSH_END = 0.55
-PATH_30 = (0.8, 1.8)      # on the path, before the catch at 1.84 s
-PATH_7 = (1.0, 6.1)       # before the catch at 6.19 s
+
+class Release:
+    """One release of pvfc_energy.yaml: push from ``push`` to ``push + 0.05``, free on the
+    path until the hand catches it at ``catch``; ``path`` the window the speed is taken
+    over (on the path, before the catch)."""
+
+    def __init__(self, push, catch, path):
+        self.push, self.push_end, self.catch, self.path = push, push + 0.05, catch, path
+
+
+RELEASE_30 = Release(push=0.5, catch=1.84, path=(0.8, 1.8))
+RELEASE_7 = Release(push=9.0, catch=14.68, path=(9.5, 14.6))
+RELEASES = (RELEASE_30, RELEASE_7)
+PVFC_ON_AGAIN = 8.5            # while the hand holds the start pose before the 7 N push
+CATCH_Q1 = math.radians(40.0)  # proximal joint at the catch pose
 
 
 def path_speed(run, window):
@@ -189,33 +181,82 @@ def path_speed(run, window):
     return float(run.qd2[w, 0].mean())
 
 
-def test_pvfc_both_pushes_follow_the_path(push30, push7):
-    for run, window in ((push30, PATH_30), (push7, PATH_7)):
-        w = run.window(*window)
-        assert np.all(run.F_hand[w] == 0.0)
-        end = run.at(window[1])
-        for q in (run.q1, run.q2):
+def time_to_catch_pose(run, release):
+    """Time from the end of the push until the slave's proximal joint reaches the catch
+    pose (40 deg) [s], interpolated between samples."""
+    w = np.flatnonzero(run.window(release.push_end, release.catch + 0.5))
+    k = w[np.argmax(run.q2[w, 0] >= CATCH_Q1)]
+    assert run.q2[k, 0] >= CATCH_Q1 > run.q2[k - 1, 0]
+    t0, t1, q0, q1 = run.t[k - 1], run.t[k], run.q2[k - 1, 0], run.q2[k, 0]
+    return float(t0 + (CATCH_Q1 - q0) / (q1 - q0) * (t1 - t0) - release.push_end)
+
+
+def test_pvfc_both_releases_start_from_the_same_state(pvfc):
+    """The return leaves the device at rest at the start pose before the 7 N push:
+    measured 0.003 deg and 7e-4 rad/s (the 30 N push starts from the initial state)."""
+    i30, i7 = pvfc.at(RELEASE_30.push), pvfc.at(RELEASE_7.push)
+    for name in ("master", "slave"):
+        q = np.c_[pvfc.result[f"{name}.q[0]"], pvfc.result[f"{name}.q[1]"]]
+        qd = np.c_[pvfc.result[f"{name}.qd[0]"], pvfc.result[f"{name}.qd[1]"]]
+        dq = np.degrees(np.abs(q[i7] - q[i30])).max()
+        assert dq < 0.05, (name, dq)
+        assert np.abs(qd[i30]).max() < 1e-4, (name, qd[i30])
+        assert np.abs(qd[i7]).max() < 5e-3, (name, qd[i7])
+    # Held (not pushed) just before each push.
+    for release in RELEASES:
+        assert pvfc.result["human.grip"][pvfc.at(release.push) - 1] == 1.0
+
+
+def test_pvfc_both_pushes_follow_the_path(pvfc):
+    for release in RELEASES:
+        w = pvfc.window(*release.path)
+        assert np.all(pvfc.F_hand[w] == 0.0)
+        end = pvfc.at(release.path[1])
+        for q in (pvfc.q1, pvfc.q2):
             assert abs(math.degrees(q[end, 1] - Q2_PATH)) < 1.0
-        assert run.field_cosine(end) > 0.99
-        assert run.coordination_error_deg() < 0.5
+        assert pvfc.field_cosine(end) > 0.99
+    assert pvfc.coordination_error_deg() < 0.5
 
 
-def test_pvfc_the_harder_push_is_faster_in_the_ratio_the_energies_predict(push30, push7):
-    e30, e7 = (run.kinetic_locked(run.at(PUSH_END + 0.01)) for run in (push30, push7))
-    v30, v7 = path_speed(push30, PATH_30), path_speed(push7, PATH_7)
+def test_pvfc_the_harder_push_is_faster_in_the_ratio_the_energies_predict(pvfc):
+    e30, e7 = (pvfc.kinetic_locked(pvfc.at(r.push_end + 0.01)) for r in RELEASES)
+    v30, v7 = (path_speed(pvfc, r.path) for r in RELEASES)
     assert v30 > v7 > 0.0
     predicted = math.sqrt(e30 / e7)
     assert abs(v30 / v7 / predicted - 1.0) < 0.05, (v30, v7, e30, e7, predicted)
     # The energy each push gave is kept along the path (PVFC is passive, lossless here).
-    for run, window, e in ((push30, PATH_30, e30), (push7, PATH_7, e7)):
-        energies = [run.kinetic_locked(run.at(t)) for t in np.arange(*window, 0.1)]
+    for release, e in zip(RELEASES, (e30, e7)):
+        energies = [pvfc.kinetic_locked(pvfc.at(t)) for t in np.arange(*release.path, 0.1)]
         assert np.ptp(energies) < 0.01 * e
 
 
-def test_pvfc_is_switched_off_for_the_return_and_the_audit_passes(push30, push7):
-    for run, catch in ((push30, 1.84), (push7, 6.19)):
-        assert run.controller["pvfc_on"] == 1 and run.pvfc_events == [(catch, 0.0)]
-        # Back near the start pose at the end, carried by the hand with PVFC off.
-        assert abs(math.degrees(run.q2[-1, 0] - (-0.8))) < 10.0
-        assert np.linalg.norm(run.F_hand[run.window(catch + 0.1, catch + 2.0)], axis=1).max() > 1.0
-        assert run.result.audit()["summary"]["passed"]
+def test_pvfc_the_softer_push_takes_longer_to_finish_the_path(pvfc):
+    t30, t7 = (time_to_catch_pose(pvfc, r) for r in RELEASES)
+    assert t7 > t30 > 0.0, (t30, t7)       # measured 1.288 s and 5.626 s
+    # Each catch is at the arrival, within a few controller periods after it.
+    for release, t in zip(RELEASES, (t30, t7)):
+        assert 0.0 <= release.catch - (release.push_end + t) < 0.01, (release.catch, t)
+    # The times are nearly in the inverse ratio of the path speeds (the pushes' own
+    # 50 ms differ).
+    v30, v7 = (path_speed(pvfc, r.path) for r in RELEASES)
+    assert abs((t7 / t30) / (v30 / v7) - 1.0) < 0.05, (t30, t7, v30, v7)
+
+
+def test_pvfc_is_switched_off_for_the_returns_and_the_audit_passes(pvfc):
+    assert pvfc.controller["pvfc_on"] == 1
+    assert pvfc.pvfc_events == [(RELEASE_30.catch, 0.0), (PVFC_ON_AGAIN, 1.0),
+                                (RELEASE_7.catch, 0.0)]
+    for release, back in ((RELEASE_30, RELEASE_7.push), (RELEASE_7, pvfc.t[-1])):
+        # Carried by the hand with PVFC off, back near the start pose.
+        assert np.linalg.norm(pvfc.F_hand[pvfc.window(release.catch + 0.1, release.catch + 2.0)],
+                              axis=1).max() > 1.0
+        assert abs(math.degrees(pvfc.q2[pvfc.at(back), 0] - (-0.8))) < 10.0
+    audit = pvfc.result.audit()
+    assert audit["summary"]["passed"]           # the passivity checks (3) and (4)
+    for group in ("teleoperator", "controller"):
+        assert audit["groups"][group]["checks"]["passivity"]["margin_J"] > 0.0
+    # The hand bond closes and both plants balance (the control bonds' coupling, the
+    # 500 Hz torques held over the plant steps, is a warning: experiments/README.md).
+    assert audit["bonds"]["hand"]["checks"]["coupling"]["passed"]
+    for block in ("master", "slave"):
+        assert audit["blocks"][block]["checks"]["balance"]["passed"]

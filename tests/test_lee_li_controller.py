@@ -94,7 +94,7 @@ def contact_copy(path: Path, bias: float | None = None, limit: float = 0.0) -> P
                                       "parameters": {"channels": 2, "bias": bias,
                                                      "limit": limit}}
         doc["connections"] = [c for c in doc["connections"] if c["to"] != "controller.f_slave"]
-        doc["connections"] += [{"from": "f2_delay.y", "to": "f2_sensor.u"},
+        doc["connections"] += [{"from": "sensing_delay.y[2:4]", "to": "f2_sensor.u"},
                                {"from": "f2_sensor.y", "to": "controller.f_slave",
                                 "check_units": False}]
     return write_diagram(path, doc)
@@ -313,8 +313,9 @@ def theorem_overrides(delay=None, **controller):
                                                      "mode": "release"}],
                  "time.stop": 8.0}
     if delay is not None:
-        overrides["events"] = [{"at": DELAYED, "block": "f2_delay", "parameter": "delay",
-                                "value": delay}]
+        # the slave's force sensing only (channels 2-3 of the testbed's sensing delay line)
+        overrides["events"] = [{"at": DELAYED, "block": "sensing_delay", "parameter": "delay",
+                                "value": [0.0, 0.0, delay, delay]}]
     for key, value in controller.items():
         overrides[f"blocks.controller.parameters.{key}"] = value
     return overrides

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim.energy.report import fmt, summary_text, write_reports
+from cosim.energy.report import fmt, markdown_report, summary_text, write_reports
+from cosim.teleop.paper_figures import KEYS, paper_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
@@ -37,6 +38,24 @@ audit:
       blocks: [controller]
       storage: []
 """
+#: The teleoperator with what "the paper" says about it: some claims, not all.
+LEE_LI_PAPER = f"""
+include: {LEE_LI}
+paper:
+  figure: Fig. 5
+  description: static contact, accurate sensing
+  after: 1.6
+  contact_end: 2.5
+  claims:
+    unstable_s: never
+    locked_empty_s: null
+    qE_max_deg: [0.2, 0.2]
+    force_ratio: 6.2
+    predicted_ratio: 5.6
+"""
+#: The controller parameters of lee_li_contact.yaml (the models are the block's defaults).
+LEE_LI_PARAMETERS = {"rho": 15.0, "master_model": (0.0889, 0.0072, 0.0113, 0.14, 0.14),
+                     "slave_model": (3.74, 0.2095, 0.286, 0.38, 0.36)}
 #: Figures: ports, bond residuals, one per group, and five panels per Lee & Li controller.
 LEE_LI_PANELS = 5
 
@@ -56,6 +75,12 @@ def oscillator(tmp_path_factory):
 @pytest.fixture(scope="module")
 def teleop(tmp_path_factory):
     return _run(tmp_path_factory, "lee_li", LEE_LI_GROUPS, **{"time.stop": 1.0})
+
+
+@pytest.fixture(scope="module")
+def teleop_paper(tmp_path_factory):
+    """2.5 s of the teleoperator: the slave touches the wall at about 1.07 s."""
+    return _run(tmp_path_factory, "lee_li_paper", LEE_LI_PAPER, **{"time.stop": 2.5})
 
 
 @pytest.fixture(scope="module")
@@ -183,3 +208,70 @@ def test_an_incomplete_run_says_so_in_both_reports(tmp_path_factory, tmp_path):
     text = summary_text(audit, run).splitlines()
     assert text[1] == f"RUN INCOMPLETE: failed: {first}"
     assert text[-1] == "status: failed"
+
+
+def _table(md: str, title: str) -> dict:
+    """quantity -> cells of the paper comparison table under the heading ``title``."""
+    section = md.split(f"## {title}\n", 1)[1].split("\n## ", 1)[0]
+    rows = [line.strip("|").split(" | ") for line in section.splitlines()
+            if line.startswith("| ")]
+    header, body = rows[0], rows[1:]
+    return {"header": [c.strip() for c in header],
+            **{r[0].strip(): [c.strip() for c in r[1:]] for r in body}}
+
+
+def test_a_teleop_report_compares_with_the_paper(teleop_paper, tmp_path):
+    result, audit, run = teleop_paper
+    assert run["paper"]["figure"] == "Fig. 5"     # run.json carries the paper: section
+    md_path, html_path = write_reports(tmp_path, audit, result.df, run)
+    md = md_path.read_text()
+    title = "Paper comparison, controller: ours vs the paper's Fig. 5"
+    table = _table(md, title)
+    assert table["header"] == ["quantity", "unit", "ours", "paper (Fig. 5)", "definition"]
+    ours = paper_figures(result.df, run=run, parameters=LEE_LI_PARAMETERS, after=1.6,
+                         contact_end=2.5)
+    assert 1.0 < ours["basis"]["contact_start_s"] < 1.2 and ours["force_ratio"] > 0
+    assert set(table) - {"header"} == set(KEYS)
+    assert table["force_ratio"][1:3] == [fmt(ours["force_ratio"]), "6.2"]
+    assert table["predicted_ratio"][1:3] == [fmt(ours["predicted_ratio"]), "5.6"]
+    assert table["qE_max_deg"][1:3] == [", ".join(fmt(v) for v in ours["qE_max_deg"]),
+                                        "[0.2, 0.2]"]
+    assert table["unstable_s"][2] == "never"
+    assert table["locked_empty_s"][1:3] == ["never", "n/a"]   # ours: never empty; null claim
+    assert table["shape_empty_s"][2] == "n/a" and table["p_off_s"][2] == "n/a"  # not claimed
+    assert "contact phase" in md and "end: argument" in md and "changed since" not in md
+    assert "paper: static contact, accurate sensing" in md
+    page = html_path.read_text()
+    assert_self_contained(page)
+    assert "<caption>Paper comparison, controller: ours vs the paper&#x27;s Fig. 5</caption>" \
+        in page
+    assert f'<td class="num">{fmt(ours["force_ratio"])}</td><td class="num">6.2</td>' in page
+    assert images(page) == 1 + 1 + len(audit["groups"]) + LEE_LI_PANELS
+    assert "<figcaption>Tip forces (controller)</figcaption>" in page
+
+
+def test_without_a_paper_section_the_table_shows_ours_only(teleop):
+    result, audit, run = teleop
+    md = markdown_report(audit, run, result.df)
+    table = _table(md, "Paper comparison, controller: ours only (the diagram has no paper: "
+                       "section)")
+    assert table["header"] == ["quantity", "unit", "ours", "definition"]
+    assert set(table) - {"header"} == set(KEYS)
+    # one second: the slave has not touched the wall yet; the flywheels are full
+    assert table["force_ratio"][1].startswith("n/a (no contact")
+    assert table["locked_empty_s"][1] == "never" and table["p_off_s"][1] == "never"
+    assert "Paper comparison" not in markdown_report(audit, run)    # no time series, no table
+
+
+def test_the_paper_section_and_parameters_from_run_json(teleop_paper):
+    result, audit, run = teleop_paper
+    carried = dict(run, diagram=None, paper={"figure": "Fig. 7", "contact_end": 2.0,
+                                             "claims": {"force_ratio": 6.4}},
+                   parameters={"controller": {"rho": 10.0}})
+    md = markdown_report(audit, carried, result.df)
+    table = _table(md, "Paper comparison, controller: ours vs the paper's Fig. 7")
+    ours = paper_figures(result.df, run=run, parameters=dict(LEE_LI_PARAMETERS, rho=10.0),
+                         contact_end=2.0)
+    assert table["force_ratio"][1:3] == [fmt(ours["force_ratio"]), "6.4"]
+    assert table["predicted_ratio"][1:3] == [fmt(ours["predicted_ratio"]), "n/a"]
+    assert "rho = 10 (controller parameter)" in md

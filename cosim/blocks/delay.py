@@ -5,7 +5,8 @@ The state is a ring buffer of past inputs. A delay of k + f block steps
 steps ago when f = 0. Before the start the input is taken as ``initial``. The
 delay is a tunable parameter, so a timed event can switch it on during a run
 (the buffer always holds ``max_delay`` of history, so a longer delay reaches
-real past values at once).
+real past values at once). ``delay`` is one number for every channel or one per
+channel (a sensor chain delaying some of its channels only).
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ class DelayLine(Block):
 
     discrete_time = True
     parameters = (
-        Parameter("delay", 0.0, "s", "current delay (tunable: a timed event may change it)"),
+        Parameter("delay", 0.0, "s", "current delay, one for all channels or one per channel "
+                  "(tunable: a timed event may change it)", size="any"),
         Parameter("max_delay", 1.0, "s", "longest delay the run may ask for", tunable=False),
         Parameter("min_delay", 0.0, "s", "shortest delay the run may ask for; at least one "
                   "step removes direct feedthrough", tunable=False),
@@ -46,12 +48,19 @@ class DelayLine(Block):
         # Slots: enough whole steps for max_delay plus the interpolation neighbour.
         self.slots = int(math.ceil(p["max_delay"] / self.step - 1e-9)) + 2
 
-    def _check_delay(self, delay: float) -> None:
+    def _check_delay(self, delay) -> np.ndarray:
+        """The delay of every channel [s], checked against min_delay, max_delay."""
         p = self.params
-        if not p["min_delay"] <= delay <= p["max_delay"]:
+        n = p["channels"]
+        delays = np.atleast_1d(np.asarray(delay, dtype=float))
+        if delays.size not in (1, n):
+            raise BlockConfigError(f"delay has {delays.size} values for {n} channels", "delay",
+                                   "give one delay for all channels or one per channel")
+        if not np.all((p["min_delay"] <= delays) & (delays <= p["max_delay"])):
             raise BlockConfigError(f"delay {delay} s is outside [min_delay, max_delay] = "
                                    f"[{p['min_delay']}, {p['max_delay']}] s", "delay",
                                    "raise max_delay (or lower min_delay)")
+        return np.broadcast_to(delays, (n,)).copy()
 
     def declared_outputs(self):
         feedthrough = self.params["min_delay"] < self.step * (1 - 1e-9)
@@ -67,28 +76,28 @@ class DelayLine(Block):
         return x
 
     def parameter_vector(self) -> np.ndarray:
-        # [delay, block step, slots]
-        return np.array([self.params["delay"], self.step, float(self.slots)])
+        # [block step, slots, delay of each channel]
+        return np.concatenate([[self.step, float(self.slots)], self._check_delay(self.params["delay"])])
 
     def set_parameter(self, name, value, p) -> None:
         if name != "delay":
             super().set_parameter(name, value, p)
-        self._check_delay(float(value))
-        self.params["delay"] = float(value)
-        p[0] = float(value)
+            return
+        p[2:] = self._check_delay(value)
+        self.params["delay"] = value
 
     @staticmethod
     @kernel
     def output(t, u, x, p, y):
-        steps = p[0] / p[1]
-        k = int(math.floor(steps + 1e-9))
-        f = steps - k
-        if f < 1e-9:
-            f = 0.0
-        slots = int(p[2])
+        slots = int(p[1])
         n = u.shape[0]
         newest = int(x[0])
         for c in range(n):
+            steps = p[2 + c] / p[0]
+            k = int(math.floor(steps + 1e-9))
+            f = steps - k
+            if f < 1e-9:
+                f = 0.0
             a = u[c] if k == 0 else x[1 + ((newest - (k - 1)) % slots) * n + c]
             if f == 0.0:
                 y[c] = a
@@ -99,7 +108,7 @@ class DelayLine(Block):
     @staticmethod
     @kernel
     def update(t, h, u, x, p):
-        slots = int(p[2])
+        slots = int(p[1])
         n = u.shape[0]
         newest = (int(x[0]) + 1) % slots
         x[0] = newest

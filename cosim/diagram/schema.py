@@ -4,6 +4,34 @@ The schema says which keys exist and what type each value has; problems found
 are mapped back to the file and line of the offending value, with a
 did-you-mean for misspelt keys. Meaning (ports that exist, sizes that match)
 is checked later, when the plan is built.
+
+Besides what the run needs, a diagram (an experiment) may state what the paper it
+reproduces reports, for the run's report to compare against (the paper
+comparison of :mod:`cosim.energy.report`); the simulation ignores it::
+
+    paper:
+      figure: Fig. 7                 # named in the comparison's caption
+      description: 35 ms delay       # optional, shown with the table
+      controller: controller         # optional: the LeeLiController the claims are about
+      contact_end: 9.5               # [s] the human's release (optional)
+      after: 2.5                     # [s] start of the settled window (optional)
+      window_s: 0.5                  # [s] optional: the instability window
+      threshold_fraction: 0.1        # optional: instability threshold, fraction of median
+      threshold_min_N: 2.0           # [N] optional: ... and its floor
+      claims:                        # what the paper says, per quantity
+        unstable_s: "3.5-6.5 s"      # a number, a text, [lo, hi] or [[t0, t1], ...]
+        locked_empty_s: 6.5
+        p_off_s: never
+        qE_max_deg: 0.5
+        force_ratio: 6.4
+
+The claim keys are those of :data:`cosim.teleop.paper_figures.QUANTITIES`
+(``unstable_s``, ``locked_empty_s``, ``shape_empty_s``, ``p_off_s``,
+``qE_max_deg``, ``qE_final_deg``, ``force_ratio``, ``predicted_ratio``); an
+unknown one is an error with a did-you-mean. The options are the arguments of
+:func:`cosim.teleop.paper_figures.paper_figures` of the same name. Like every
+mapping, a ``paper:`` section merges over an included file's: claims the
+including file does not restate are inherited.
 """
 
 from __future__ import annotations
@@ -12,6 +40,7 @@ import jsonschema
 
 from cosim.diagram.located import LocatedDoc
 from cosim.errors import Problem, choices, did_you_mean
+from cosim.teleop.paper_figures import KEYS as PAPER_QUANTITIES
 
 _number = {"type": "number"}
 _positive = {"type": "number", "exclusiveMinimum": 0}
@@ -159,6 +188,31 @@ SWEEP = {
     },
 }
 
+#: What a paper says a quantity is: a number, a text, [lo, hi] or intervals [[t0, t1], ...].
+CLAIM = {"anyOf": [
+    {"type": ["number", "string", "null"]},
+    {"type": "array", "items": _number, "minItems": 2, "maxItems": 2},
+    {"type": "array", "items": {"type": "array", "items": _number, "minItems": 2,
+                                "maxItems": 2}},
+]}
+
+PAPER = {
+    "type": "object",
+    "additionalProperties": False,
+    "properties": {
+        "figure": {"type": "string"},
+        "description": {"type": "string"},
+        "controller": {"type": "string"},
+        "contact_end": _number,
+        "after": _number,
+        "window_s": _positive,
+        "threshold_fraction": {"type": "number", "minimum": 0},
+        "threshold_min_N": {"type": "number", "minimum": 0},
+        "claims": {"type": "object", "additionalProperties": False,
+                   "properties": {key: CLAIM for key in PAPER_QUANTITIES}},
+    },
+}
+
 DIAGRAM = {
     "type": "object",
     "additionalProperties": False,
@@ -182,6 +236,7 @@ DIAGRAM = {
         "events": {"type": "array", "items": EVENT},
         "audit": AUDIT,
         "sweep": SWEEP,
+        "paper": PAPER,
     },
 }
 
@@ -237,6 +292,9 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
                 "'signals' and 'every'", None, path)
     if error.validator == "oneOf" and len(path) == 2 and path[0] == "events":
         return ("an event sets exactly one of 'parameter' or 'input'", None, path)
+    if error.validator == "anyOf" and len(path) == 3 and path[:2] == ("paper", "claims"):
+        return (f"claim {path[2]} is {error.instance!r}",
+                "write a number, a text, [lo, hi] or a list of [t0, t1] intervals", path)
     if error.validator == "type":
         return (f"expected {error.validator_value}, got {type(error.instance).__name__} "
                 f"{error.instance!r}", None, path)

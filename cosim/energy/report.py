@@ -11,8 +11,18 @@ recorded time series and the content of ``run.json``:
   port over time, bond residuals, each group's supply against minus its initial
   storage (violations shaded red) and, for a ``LeeLiController`` block, the
   panels of the paper (joint angles master vs slave, coordination error, tip
-  forces, flywheel energies with p(t), energy inflow and the controller's
-  summed supply against kappa_c).
+  force magnitudes: the slave's against the human's scaled by the static
+  prediction of the force ratio, with the measured ratio; flywheel energies with
+  p(t), energy inflow and the controller's summed supply against kappa_c).
+
+For a ``LeeLiController`` block both files also carry a *paper comparison*: the
+quantities of :func:`cosim.teleop.paper_figures.paper_figures` measured on the
+run beside what the paper reports, from the diagram's ``paper:`` section
+(:mod:`cosim.diagram.schema`; "n/a" where it states nothing, and no paper column
+without the section). The section and the controller's parameters are taken from
+``run.json`` (keys ``paper`` and ``parameters``) when it carries them, else from
+the diagram file ``run["diagram"]`` read again with the run's overrides (a note
+says so when the file changed since the run).
 
 A run that did not finish is said so at the top of both files.
 """
@@ -31,6 +41,7 @@ import numpy as np
 from cosim.energy.audit import audit as compute
 from cosim.energy.spec import AuditSpec, PortSpec
 from cosim.result import atomic_path
+from cosim.teleop.paper_figures import QUANTITIES, paper_figures
 
 #: The block type whose panels (the paper's figures) the HTML report adds.
 CONTROLLER_TYPE = "LeeLiController"
@@ -252,8 +263,225 @@ def _run_facts(run: dict) -> list[str]:
     return facts
 
 
-def markdown_report(audit: dict, run: dict) -> str:
-    """The content of ``report.md``."""
+# ============================================================================ the paper
+
+#: Keys of a diagram's ``paper:`` section passed on to paper_figures as they are.
+_PAPER_OPTIONS = ("contact_end", "after", "window_s", "threshold_fraction", "threshold_min_N")
+#: The controller parameters the comparison uses.
+_CONTROLLER_PARAMETERS = ("rho", "master_model", "slave_model")
+#: Intervals shown per cell before "and N more".
+_SHOWN_INTERVALS = 6
+
+
+def _diagram_context(run: dict) -> dict:
+    """The ``paper:`` section and the blocks' parameters of the run's diagram.
+
+    From ``run.json`` when it carries ``paper`` / ``parameters``; else from the
+    diagram file, loaded again (YAML, includes, the run's overrides: no plan, no
+    FMU). Returns ``{"paper": dict or None, "parameters": {block: dict},
+    "notes": [str]}``.
+    """
+    context = {"paper": run.get("paper"), "parameters": dict(run.get("parameters") or {}),
+               "notes": []}
+    if "paper" in run and "parameters" in run:
+        return context
+    source = run.get("diagram")
+    if not source:
+        return context
+    if not Path(source).exists():
+        context["notes"].append(f"the diagram file {source} is gone: no paper section read")
+        return context
+    try:
+        from cosim.diagram.load import load
+        diagram = load(source, run.get("overrides") or None)
+    except Exception as error:   # a report is written whatever the file now holds
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        context["notes"].append(f"the diagram {source} could not be read again ({first}): "
+                                "no paper section read")
+        return context
+    data = diagram.doc.data
+    if "paper" not in run:
+        context["paper"] = data.get("paper")
+    if "parameters" not in run:
+        context["parameters"] = {name: dict(b.get("parameters") or {})
+                                 for name, b in (data.get("blocks") or {}).items()
+                                 if isinstance(b, dict)}
+    if run.get("diagram_sha256") and diagram.digest() != run["diagram_sha256"]:
+        context["notes"].append(f"the diagram {source} changed since the run: its paper "
+                                "section and parameters are read as they are now")
+    return context
+
+
+def _controller_parameters(given: dict) -> dict:
+    """rho and the models of a Lee & Li controller: the diagram's values over its defaults."""
+    try:
+        from cosim.teleop.controller import LeeLiController
+        out = {p.name: p.default for p in LeeLiController.parameters
+               if p.name in _CONTROLLER_PARAMETERS}
+    except Exception:   # pragma: no cover - the block type always imports in this package
+        out = {}
+    out.update({k: v for k, v in (given or {}).items() if k in _CONTROLLER_PARAMETERS})
+    return out
+
+
+def paper_comparisons(audit: dict, df, run: dict, parameters: dict | None = None) -> dict:
+    """For every ``LeeLiController`` block: its paper figures and what the paper claims.
+
+    Returns
+    -------
+    dict
+        Block name -> ``{"ours": paper_figures(...), "paper": the diagram's paper
+        section or None, "claims": dict, "notes": [str]}``; empty without a
+        controller or with fewer than two samples.
+    """
+    controllers = [b for b, kind in (run.get("block_types") or {}).items()
+                   if kind == CONTROLLER_TYPE]
+    if not controllers or df is None or len(df) < 2:
+        return {}
+    context = _diagram_context(run)
+    paper = context["paper"] if isinstance(context["paper"], dict) else None
+    out = {}
+    for controller in controllers:
+        mine = paper if paper and paper.get("controller", controller) == controller else None
+        given = _controller_parameters(context["parameters"].get(controller, {}))
+        if parameters and parameters.get("rho") is not None:
+            given["rho"] = float(parameters["rho"])
+        roles = _teleop_roles(controller, audit, run)
+        robots = {side: context["parameters"].get(roles[side], {})
+                  for side in ("master", "slave") if side in roles}
+        options = {k: mine[k] for k in _PAPER_OPTIONS if mine and mine.get(k) is not None}
+        ours = paper_figures(df, controller, run=run, parameters=given, robots=robots,
+                             **options)
+        out[controller] = {"ours": ours, "paper": mine,
+                           "claims": dict((mine or {}).get("claims") or {}),
+                           "notes": list(context["notes"])}
+    return out
+
+
+def _intervals_text(value: list) -> str:
+    if not value:
+        return "never"
+    shown = ", ".join(f"[{fmt(a)}, {fmt(b)}]" for a, b in value[:_SHOWN_INTERVALS])
+    more = len(value) - _SHOWN_INTERVALS
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
+def _is_intervals(value) -> bool:
+    return (isinstance(value, (list, tuple))
+            and all(isinstance(v, (list, tuple)) and len(v) == 2 for v in value))
+
+
+def ours_text(key: str, value, basis: dict) -> str:
+    """A measured quantity as a table cell."""
+    if value is None:
+        why = basis.get("unavailable", {}).get(key)
+        if why:
+            return f"n/a ({why})"
+        return "never" if key.endswith("_empty_s") else "n/a"
+    if key in ("unstable_s", "p_off_s"):
+        return _intervals_text(value)
+    if isinstance(value, (list, tuple)):
+        return ", ".join(fmt(v) for v in value)
+    return fmt(value)
+
+
+def claim_text(value) -> str:
+    """What the paper says, as a table cell: "n/a" when it says nothing."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, str):
+        return value
+    if _is_intervals(value):
+        return _intervals_text(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(fmt(v) for v in value) + "]"
+    return fmt(value)
+
+
+_UNITS = {"s": "s", "deg": "deg (link 1, link 2)", "-": "-"}
+
+
+def comparison_table(entry: dict) -> tuple[list, list]:
+    """(header, rows) of one controller's paper comparison: ours | the paper's."""
+    ours, claims = entry["ours"], entry["claims"]
+    with_paper = entry["paper"] is not None
+    figure = (entry["paper"] or {}).get("figure")
+    header = ["quantity", "unit", "ours"] + (
+        [f"paper ({figure})" if figure else "paper"] if with_paper else []) + ["definition"]
+    rows = []
+    for key, unit, definition in QUANTITIES:
+        row = [key, _UNITS.get(unit, unit), ours_text(key, ours.get(key), ours["basis"])]
+        if with_paper:
+            row.append(claim_text(claims.get(key)))
+        rows.append(row + [definition])
+    return header, rows
+
+
+def comparison_caption(controller: str, entry: dict) -> str:
+    paper = entry["paper"]
+    if paper is None:
+        return (f"Paper comparison, {controller}: ours only (the diagram has no paper: "
+                "section)")
+    figure = paper.get("figure")
+    return f"Paper comparison, {controller}: ours vs the paper's {figure or '(figure not named)'}"
+
+
+def comparison_notes(entry: dict) -> list[str]:
+    """What the measured values rest on: windows, threshold, rho, links, caveats."""
+    b = entry["ours"]["basis"]
+    notes = []
+    if "contact_start_s" in b:
+        notes.append(f"contact phase {fmt(b['contact_start_s'])} to {fmt(b['contact_end_s'])} s "
+                     f"(start: |f_slave| > {fmt(b['contact_N'])} N; end: "
+                     f"{b['contact_end_from']}); settled window from {fmt(b['after_s'])} s; "
+                     f"final window {fmt(b['final_window_s'][0])} to "
+                     f"{fmt(b['final_window_s'][1])} s")
+        notes.append(f"unstable: peak-to-peak of |f_slave| over {fmt(b['window_s'])} s above "
+                     f"{fmt(b.get('threshold_N'))} N (median over the contact phase "
+                     f"{fmt(b.get('median_N'))} N)")
+    notes.append(f"forces: master {', '.join(b['master_force'])}, slave "
+                 f"{', '.join(b['slave_force'])}")
+    if b.get("rho") is not None:
+        notes.append(f"prediction: rho = {fmt(b['rho'])} ({b['rho_from']}), links master "
+                     f"{', '.join(fmt(v) for v in b['master_links'] or ())} m, slave "
+                     f"{', '.join(fmt(v) for v in b['slave_links'] or ())} m "
+                     f"({b['links_from']})")
+    paper = entry["paper"] or {}
+    if paper.get("description"):
+        notes.append(f"paper: {paper['description']}")
+    return notes + entry["notes"]
+
+
+def _comparison_markdown(comparisons: dict) -> list[str]:
+    out = []
+    for controller, entry in comparisons.items():
+        header, rows = comparison_table(entry)
+        out += [f"## {comparison_caption(controller, entry)}", ""]
+        out += [f"- {n}" for n in comparison_notes(entry)] + [""]
+        out.append("| " + " | ".join(header) + " |")
+        out.append("|" + "|".join("---" for _ in header) + "|")
+        out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+        out.append("")
+    return out
+
+
+def _comparison_html(comparisons: dict) -> list[str]:
+    parts = []
+    for controller, entry in comparisons.items():
+        header, rows = comparison_table(entry)
+        caption = comparison_caption(controller, entry)
+        parts.append(f"<h2>{html.escape(caption)}</h2>")
+        parts.append('<ul class="facts">' + "".join(f"<li>{html.escape(n)}</li>"
+                                                    for n in comparison_notes(entry)) + "</ul>")
+        parts.append(_html_table(header, rows, caption=caption))
+    return parts
+
+
+def markdown_report(audit: dict, run: dict, df=None, parameters: dict | None = None,
+                    comparisons: dict | None = None) -> str:
+    """The content of ``report.md``; with ``df``, the paper comparison of a Lee & Li run."""
+    if comparisons is None:
+        comparisons = paper_comparisons(audit, df, run, parameters) if df is not None else {}
     out = [f"# Energy report: {_diagram_name(run)}", ""]
     problem = _incomplete(run)
     if problem:
@@ -283,6 +511,7 @@ def markdown_report(audit: dict, run: dict) -> str:
                     more = len(r["violations"]) - 10
                     out += [f"Violations of {r['group']}.{r['check']}: {shown}"
                             + (f" and {more} more" if more > 0 else ""), ""]
+    out += _comparison_markdown(comparisons)
     out += ["## Summary", "", "```text", summary_text(audit, run).rstrip("\n"), "```", ""]
     return "\n".join(out)
 
@@ -482,7 +711,8 @@ def _controller_period(df, controller: str) -> int:
 
 
 def _teleop_figures(controller: str, audit: dict, df, run: dict, series: dict,
-                    parameters: dict | None) -> list[tuple[str, str]]:
+                    parameters: dict | None, comparison: dict | None = None
+                    ) -> list[tuple[str, str]]:
     """(title, base64 PNG) of the paper's panels for one controller; missing signals skip."""
     t = np.asarray(df["time"], dtype=float)
     col = df.columns
@@ -491,6 +721,10 @@ def _teleop_figures(controller: str, audit: dict, df, run: dict, series: dict,
     figures = []
     deg = 180.0 / math.pi
     rho, source = _rho(parameters, audit, roles)
+    ours = (comparison or {}).get("ours") or {}
+    basis = ours.get("basis", {})
+    if rho is None and basis.get("rho") is not None:
+        rho, source = float(basis["rho"]), basis["rho_from"]
 
     if master and slave and all(f"{b}.q[{i}]" in col for b in (master, slave) for i in (0, 1)):
         with _figure(figsize=(10, 6)) as fig:
@@ -516,26 +750,35 @@ def _teleop_figures(controller: str, audit: dict, df, run: dict, series: dict,
             ax.legend(loc="best")
             figures.append(("Coordination error", _png(fig)))
 
-    human_force = _effort_columns(run, roles["human_port"]) if "human_port" in roles else []
-    env_force = (_effort_columns(run, roles["environment_port"])
-                 if "environment_port" in roles else [])
-    if human_force and env_force:
-        k = 1 if len(human_force) > 1 and len(env_force) > 1 else 0
-        h_col, e_col = human_force[k], env_force[k]
+    f1_cols = basis.get("master_force") or (
+        _effort_columns(run, roles["human_port"]) if "human_port" in roles else [])
+    f2_cols = basis.get("slave_force") or (
+        _effort_columns(run, roles["environment_port"]) if "environment_port" in roles else [])
+    if f1_cols and f2_cols and all(c in col for c in f1_cols + f2_cols):
+        f1 = np.linalg.norm(np.column_stack([df[c] for c in f1_cols]), axis=1)
+        f2 = np.linalg.norm(np.column_stack([df[c] for c in f2_cols]), axis=1)
+        predicted, measured = ours.get("predicted_ratio"), ours.get("force_ratio")
         with _figure(figsize=(10, 4.5)) as fig:
             ax = fig.add_subplot()
-            if rho is None:
-                ax.plot(t, df[h_col], lw=1.6,
-                        label=f"force of the human on the master, {h_col} (unscaled)")
-                title = ("Tip forces: master (unscaled: rho unknown, pass "
-                         "parameters={'rho': ...}) vs slave")
+            if predicted is not None:
+                scale, what = predicted, f"predicted ratio {fmt(predicted)}"
+            elif rho is not None:
+                scale, what = rho, f"rho = {fmt(rho)} ({source}; no static prediction)"
             else:
-                ax.plot(t, rho * df[h_col], lw=1.6,
-                        label=f"rho x force of the human on the master, rho x {h_col}")
-                title = f"Tip forces: rho x master vs slave (rho = {fmt(rho)}, {source})"
-            ax.plot(t, -df[e_col], lw=1.4, ls="--",
-                    label=f"force of the slave on the environment, -{e_col}")
-            ax.set(title=title, xlabel="time [s]", ylabel="force [N]")
+                scale, what = 1.0, "unscaled (no prediction, rho unknown)"
+            ax.plot(t, scale * f1, lw=1.6,
+                    label=f"{fmt(scale)} x |f_master|, the human on the master ({what})")
+            ax.plot(t, f2, lw=1.4, ls="--",
+                    label="|f_slave|, the slave's contact force")
+            window = basis.get("final_window_s")
+            if window and measured is not None:
+                ax.axvspan(window[0], window[1], color="tab:green", alpha=0.15,
+                           label=f"final window: measured ratio {fmt(measured)}")
+            ax.set(title=("Tip force magnitudes: |f_slave| vs the predicted ratio x |f_master|"
+                          f"\nmeasured |f_slave|/|f_master| = {fmt(measured)}, static "
+                          f"prediction = {fmt(predicted)}"
+                          + (f", rho = {fmt(rho)}" if rho is not None else "")),
+                   xlabel="time [s]", ylabel="force [N]")
             ax.legend(loc="best")
             figures.append(("Tip forces", _png(fig)))
 
@@ -598,10 +841,13 @@ def _teleop_figures(controller: str, audit: dict, df, run: dict, series: dict,
     return figures
 
 
-def figures(audit: dict, df, run: dict, parameters: dict | None = None) -> list[tuple[str, str]]:
+def figures(audit: dict, df, run: dict, parameters: dict | None = None,
+            comparisons: dict | None = None) -> list[tuple[str, str]]:
     """(title, base64 PNG) of every figure of the HTML report, in order."""
     if df is None or len(df) < 2:
         return []
+    if comparisons is None:
+        comparisons = paper_comparisons(audit, df, run, parameters)
     series = _series(audit, df, run)
     if len(series.get("time", ())) < 2:
         return []
@@ -618,7 +864,8 @@ def figures(audit: dict, df, run: dict, parameters: dict | None = None) -> list[
     for block, kind in (run.get("block_types") or {}).items():
         if kind == CONTROLLER_TYPE:
             out += [(f"{title} ({block})", png) for title, png in
-                    _teleop_figures(block, audit, df, run, series, parameters)]
+                    _teleop_figures(block, audit, df, run, series, parameters,
+                                    comparisons.get(block))]
     return out
 
 
@@ -649,8 +896,9 @@ ul.facts { padding-left: 20px; }
 """
 
 
-def _html_table(header: list, rows: list) -> str:
-    out = ["<table>", "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>"]
+def _html_table(header: list, rows: list, caption: str | None = None) -> str:
+    out = ["<table>"] + ([f"<caption>{html.escape(caption)}</caption>"] if caption else [])
+    out += ["<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>"]
     for row in rows:
         cells = []
         for cell in row:
@@ -673,8 +921,11 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def html_report(audit: dict, df, run: dict, parameters: dict | None = None) -> str:
+def html_report(audit: dict, df, run: dict, parameters: dict | None = None,
+                comparisons: dict | None = None) -> str:
     """The content of ``report.html``: one file, figures inline, no external reference."""
+    if comparisons is None:
+        comparisons = paper_comparisons(audit, df, run, parameters)
     name = html.escape(_diagram_name(run))
     status = run.get("status", "ok")
     parts = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -693,8 +944,9 @@ def html_report(audit: dict, df, run: dict, parameters: dict | None = None) -> s
         parts += [f"<h2>{html.escape(title)}</h2>", f'<p class="note">{html.escape(note)}</p>']
         parts.append(_html_table(header, rows) if rows
                      else f"<p>{html.escape(empty.replace('`', ''))}</p>")
+    parts += _comparison_html(comparisons)
     parts.append("<h2>Figures</h2>")
-    shown = figures(audit, df, run, parameters)
+    shown = figures(audit, df, run, parameters, comparisons)
     if not shown:
         parts.append("<p>No figures: fewer than two samples were recorded.</p>")
     for title, png in shown:
@@ -724,9 +976,10 @@ def write_reports(directory: Path, audit: dict, df, run: dict,
     run : dict
         The content of ``run.json`` (:meth:`cosim.result.Result.run_info`).
     parameters : dict, optional
-        ``{"rho": ...}``: the power scaling for the force and inflow panels of a
-        Lee & Li controller; without it they are plotted unscaled (the force
-        panel takes rho from a group weight on the master's tip port if there is one).
+        ``{"rho": ...}``: the power scaling for the inflow panel and the static
+        force prediction of a Lee & Li controller; without it rho is the
+        controller's own parameter (from the diagram), else a group weight on the
+        master's tip port.
 
     Returns
     -------
@@ -734,8 +987,9 @@ def write_reports(directory: Path, audit: dict, df, run: dict,
         ``[report.md, report.html]``.
     """
     directory = Path(directory)
-    md = markdown_report(audit, run)
-    page = html_report(audit, df, run, parameters)   # both made before either is written
+    comparisons = paper_comparisons(audit, df, run, parameters)
+    md = markdown_report(audit, run, df, parameters, comparisons)
+    page = html_report(audit, df, run, parameters, comparisons)   # both before either is written
     paths = [directory / "report.md", directory / "report.html"]
     for path, text in zip(paths, (md, page)):
         with atomic_path(path) as tmp:

@@ -1,6 +1,7 @@
 # The Lee & Li passive bilateral teleoperator: the paper's master and slave arms
 # (FMUs), a human reaching up with the master, a stiff wall above the slave, force
-# sensors low-passed at 120 Hz (human side) and 50 Hz (slave side), and the passive
+# sensors low-passed at 120 Hz (human side) and 50 Hz (slave side) behind one delay
+# line (zero unless an experiment switches it on), and the passive
 # controller at 500 Hz while the plants step at 2 kHz.
 description: Lee & Li teleoperator, static contact with a stiff wall
 time: {start: 0.0, stop: 6.0, step: 0.0005}
@@ -27,7 +28,10 @@ blocks:
       E_shape0: 2.0
   f1_filter: {type: LowPass, parameters: {cutoff: 120.0, channels: 2}}
   f2_filter: {type: LowPass, parameters: {cutoff: 50.0, channels: 2}}
-  f2_delay: {type: DelayLine, parameters: {channels: 2, delay: 0.0, max_delay: 0.5}}
+  # One delay line for both force sensors (channels 0-1 master, 2-3 slave): Section VI-B
+  # delays master and slave force sensing alike, so one event (or one swept value)
+  # sets both. Zero here; the delayed-contact experiments switch it on.
+  sensing_delay: {type: DelayLine, parameters: {channels: 4, delay: 0.0, max_delay: 0.5}}
 bonds:
   - {between: [human.hand, master.tip], name: hand}
   - {between: [wall.contact, slave.tip], name: contact}
@@ -39,10 +43,11 @@ connections:
   - {from: master.q, to: controller.q_master}
   - {from: slave.q, to: controller.q_slave}
   - {from: human.F, to: f1_filter.u, check_units: false}
-  - {from: f1_filter.y, to: controller.f_master, check_units: false}
+  - {from: f1_filter.y, to: "sensing_delay.u[0:2]"}
+  - {from: "sensing_delay.y[0:2]", to: controller.f_master, check_units: false}
   - {from: wall.F, to: f2_filter.u, check_units: false}
-  - {from: f2_filter.y, to: f2_delay.u}
-  - {from: f2_delay.y, to: controller.f_slave, check_units: false}
+  - {from: f2_filter.y, to: "sensing_delay.u[2:4]"}
+  - {from: "sensing_delay.y[2:4]", to: controller.f_slave, check_units: false}
 audit:
   groups:
     teleoperator:          # energetic passivity (3): scaled human + environment supply

@@ -1,0 +1,99 @@
+"""Choosing the Lee & Li controller's free constants from the robots and the task.
+
+The paper gives rho and eta but not the coordination gains, the flywheel sizes or
+the region C constants of (76) (PAPER_NOTES item 6). These functions derive them
+from stated design targets, so that an experiment's parameters each have a
+reason:
+
+* :func:`shape_inertia` -- M_E (17) of the shape system at a pose [kg m^2];
+* :func:`coordination_gains` -- Kp = omega^2 diag(M_E), Kv = 2 zeta omega diag(M_E)
+  for a shape-system bandwidth omega = 2 pi f and damping ratio zeta per joint;
+* :func:`region_c_constants` -- delta_v, gamma and epsilon of (31), (34), (77);
+* :func:`shape_flywheel_energy` -- the shape flywheel energy (78) that keeps
+  (E_xf, qE, qE_dot) in region C while V <= V_max;
+* :func:`shape_force` -- |F_E + T_PE| at every sample of a recorded run, the
+  quantity D_max must bound (40).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim import kinematics
+from cosim.teleop.decomposition import decompose, split_forces
+
+
+def _inertia(q, model) -> np.ndarray:
+    a, b, d = model[:3]
+    return kinematics.inertia(np.asarray(q, dtype=float), a, b, d)
+
+
+def shape_inertia(q_master, q_slave, rho: float, master_model, slave_model) -> np.ndarray:
+    """M_E (17) [kg m^2] at the master and slave joint angles [rad].
+
+    ``master_model``, ``slave_model`` are the controller's (a, b, d, l1, l2).
+    """
+    zero = np.zeros((2, 2))
+    return decompose(rho, _inertia(q_master, master_model), _inertia(q_slave, slave_model),
+                     zero, zero, np.zeros(2), np.zeros(2)).M_E
+
+
+def coordination_gains(M_E: np.ndarray, bandwidth_hz, damping_ratio) -> tuple:
+    """(Kp [N m/rad], Kv [N m s/rad]) per joint for a shape system of inertia M_E.
+
+    Each joint is taken as decoupled, M_E[i, i] qE_i'' + Kv_i qE_i' + Kp_i qE_i = 0,
+    with natural frequency ``bandwidth_hz`` [Hz] and ``damping_ratio`` (scalars or
+    one per joint).
+    """
+    m = np.diag(M_E)
+    omega = 2.0 * np.pi * np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), m.shape)
+    zeta = np.broadcast_to(np.asarray(damping_ratio, dtype=float), m.shape)
+    return m * omega ** 2, 2.0 * zeta * omega * m
+
+
+def region_c_constants(M_E: np.ndarray, Kp, Kv, epsilon_fraction: float = 0.5) -> dict:
+    """delta_v [sqrt(kg) m], gamma [1/s] and epsilon [1/s] of the Lyapunov function (31).
+
+    delta_v = sqrt(lambda_min(M_E) / 2), since V >= qE_dot^T M_E qE_dot / 2 (77);
+    the slowest decay rate of the decoupled joints is min_i Kv_i / (2 M_E[i, i]) (the
+    real part of their poles, or Kp/Kv when overdamped); gamma is half of it (34), and
+    epsilon (the cross term of (31)) ``epsilon_fraction`` of gamma.
+    """
+    m = np.diag(M_E)
+    Kp, Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
+    underdamped = Kv ** 2 < 4.0 * Kp * m
+    decay = np.where(underdamped, Kv / (2.0 * m),
+                     (Kv - np.sqrt(np.maximum(Kv ** 2 - 4.0 * Kp * m, 0.0))) / (2.0 * m))
+    gamma = 0.5 * float(decay.min())
+    return {"delta_v": float(np.sqrt(np.linalg.eigvalsh(M_E)[0] / 2.0)), "gamma": gamma,
+            "epsilon": epsilon_fraction * gamma}
+
+
+def shape_flywheel_energy(D_max: float, gamma: float, delta_v: float, V_max: float,
+                          f_o: float, M_f: float) -> float:
+    """The least shape flywheel energy [J] with (E_xf, qE, qE_dot) in region C (76) while
+    the Lyapunov function stays below ``V_max`` [J]:
+    M_f f_o^2 / 2 + (2 D_max / (gamma delta_v)) sqrt(V_max) (78)."""
+    return 0.5 * M_f * f_o ** 2 + 2.0 * D_max / (gamma * delta_v) * float(np.sqrt(V_max))
+
+
+def shape_force(df, rho: float, master_model, slave_model,
+                controller: str = "controller") -> np.ndarray:
+    """|F_E| [N m] at every recorded sample: the shape-system part (19) of the measured
+    tip forces the controller used (its inputs ``f_master``, ``f_slave`` in the joint
+    space of its own models). The potential fields are off in the contact experiments,
+    so T_PE = 0 and this is the |F_E + T_PE| that D_max must bound (40)."""
+    def cols(name):
+        return np.column_stack([np.asarray(df[f"{controller}.{name}[{i}]"], dtype=float)
+                                for i in range(2)])
+    q1, q2, f1, f2 = cols("q_master"), cols("q_slave"), cols("f_master"), cols("f_slave")
+    out = np.empty(len(q1))
+    zero = np.zeros((2, 2))
+    for k in range(len(q1)):
+        M1, M2 = _inertia(q1[k], master_model), _inertia(q2[k], slave_model)
+        phi = decompose(rho, M1, M2, zero, zero, np.zeros(2), np.zeros(2)).phi
+        F1 = kinematics.jacobian(q1[k], *master_model[3:5]).T @ f1[k]
+        F2 = kinematics.jacobian(q2[k], *slave_model[3:5]).T @ f2[k]
+        _, F_E = split_forces(rho, tuple(phi.ravel()), tuple(F1), tuple(F2))
+        out[k] = float(np.hypot(*F_E))
+    return out
