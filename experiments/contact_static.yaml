@@ -33,11 +33,11 @@ blocks:
       gamma: 15.708               # [1/s]
       delta_v: 0.20863            # [sqrt(kg) m]
       epsilon: 7.854              # [1/s]
-      # - D_max >= |F_E + T_PE| at every sample (40): 35.8 N m is the largest the 35 ms
+      # - D_max >= |F_E + T_PE| at every sample (40): 35.7 N m is the largest the 35 ms
       #   experiment produces (21.6 N m in static contact at 49 N); 50 N m leaves 40 %.
       D_max: 50.0                 # [N m]
-      # - Shape flywheel (78): with these constants region C needs 7.9 J at the largest
-      #   Lyapunov value of the 35 ms experiment (V = 0.067 J); twice that keeps p(t) = 1.
+      # - Shape flywheel (78): with these constants region C needs 7.6 J at the largest
+      #   Lyapunov value of the 35 ms experiment (V = 0.063 J); twice that keeps p(t) = 1.
       E_shape0: 15.0              # [J]
       # - The locked flywheel keeps the testbed's 2 J: the episode the paper shows (the
       #   inertia scaling draining it until the contact is stable again) needs it to empty.

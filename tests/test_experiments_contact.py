@@ -160,6 +160,10 @@ def test_the_experiment_constants_are_their_stated_derivation(delay35):
         assert p[key] == pytest.approx(region[key], rel=2e-3), key
     F_E = tuning.shape_force(r.df, p["rho"], p["master_model"], p["slave_model"])
     assert F_E.max() <= p["D_max"]
+    # the report says the same (its paper comparison)
+    from cosim.teleop.paper_figures import paper_figures
+    ours = paper_figures(r.df, run=r.run_info(), parameters=p)
+    assert ours["F_E_max_Nm"] == pytest.approx(F_E.max()) and ours["basis"]["D_max_bounds_F_E"]
     qE, qEd = measure.vec(r, "controller.qE"), \
         measure.vec(r, "controller.qd_master") - measure.vec(r, "controller.qd_slave")
     Kp_, Kv_, eps = np.asarray(p["Kp"]), np.asarray(p["Kv"]), p["epsilon"]

@@ -49,7 +49,7 @@ def synthetic(columns: dict | None = None, stop: float = 10.0) -> pd.DataFrame:
 
 def test_every_quantity_is_documented_and_known_to_the_schema():
     assert KEYS == ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "qE_max_deg",
-                    "qE_final_deg", "force_ratio", "predicted_ratio")
+                    "qE_final_deg", "force_ratio", "predicted_ratio", "F_E_max_Nm")
     assert tuple(PAPER_QUANTITIES) == KEYS
     assert all(unit and len(definition) > 40 for _, unit, definition in QUANTITIES)
 
@@ -65,7 +65,9 @@ def test_a_steady_contact_is_stable_and_its_ratio_is_the_prediction():
     assert ours["qE_final_deg"] == pytest.approx([0.1, 0.05])
     assert ours["force_ratio"] == pytest.approx(15 * 0.14 / 0.38)
     assert ours["predicted_ratio"] == pytest.approx(15 * 0.14 / 0.38)
-    assert ours["basis"]["unavailable"] == {}
+    # the synthetic run has no controller inputs: only |F_E| cannot be computed
+    assert ours["basis"]["unavailable"] == {
+        "F_E_max_Nm": "the controller's inputs are not recorded"}
 
 
 def test_an_oscillation_between_4_and_6_s_is_the_unstable_interval():

@@ -268,7 +268,7 @@ def _run_facts(run: dict) -> list[str]:
 #: Keys of a diagram's ``paper:`` section passed on to paper_figures as they are.
 _PAPER_OPTIONS = ("contact_end", "after", "window_s", "threshold_fraction", "threshold_min_N")
 #: The controller parameters the comparison uses.
-_CONTROLLER_PARAMETERS = ("rho", "master_model", "slave_model")
+_CONTROLLER_PARAMETERS = ("rho", "master_model", "slave_model", "D_max")
 #: Intervals shown per cell before "and N more".
 _SHOWN_INTERVALS = 6
 
@@ -446,6 +446,11 @@ def comparison_notes(entry: dict) -> list[str]:
                      f"{', '.join(fmt(v) for v in b['master_links'] or ())} m, slave "
                      f"{', '.join(fmt(v) for v in b['slave_links'] or ())} m "
                      f"({b['links_from']})")
+    if b.get("D_max") is not None:
+        notes.append(f"region C: D_max = {fmt(b['D_max'])} N m "
+                     + ("bounds" if b["D_max_bounds_F_E"] else "does NOT bound")
+                     + f" the largest |F_E| of the run, {fmt(entry['ours']['F_E_max_Nm'])} N m "
+                     "(assumption (40))")
     paper = entry["paper"] or {}
     if paper.get("description"):
         notes.append(f"paper: {paper['description']}")

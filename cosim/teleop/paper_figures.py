@@ -25,6 +25,9 @@ import math
 
 import numpy as np
 
+from cosim import kinematics
+from cosim.teleop import tuning
+
 #: (key, unit, definition) of every quantity :func:`paper_figures` returns, in order.
 QUANTITIES = (
     ("unstable_s", "s",
@@ -53,6 +56,11 @@ QUANTITIES = (
      "static prediction |f2| / |f1| with f2 = -J2^-T (rho J1^T f1), i.e. the f2 making "
      "rho J1^T f1 + J2^T f2 vanish, J1, J2 the master's and slave's Jacobians at the "
      "slave's pose q (both arms at q), q and f1 their means over the final window"),
+    ("F_E_max_Nm", "N.m",
+     "largest |F_E| (19) over the run, the shape part of the measured forces the "
+     "controller used (its f_master, f_slave inputs through its own models): region C "
+     "(76) assumes D_max >= |F_E + T_PE| (40), and the potential fields (T_PE) are off "
+     "in the contact experiments; basis holds D_max and whether it bounds this"),
 )
 
 #: The keys of :data:`QUANTITIES`.
@@ -133,7 +141,6 @@ def static_prediction(q, f_master, rho: float, master_links, slave_links) -> flo
     master_links, slave_links : (l1, l2)
         Link lengths [m].
     """
-    from cosim import kinematics
     q = np.asarray(q, dtype=float)
     f1 = np.asarray(f_master, dtype=float)
     J1 = kinematics.jacobian(q, *map(float, master_links))
@@ -396,4 +403,24 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
                 unavailable["predicted_ratio"] = "the slave's Jacobian is singular at its pose"
         else:
             unavailable["predicted_ratio"] = "the mean human force is zero"
+    _shape_force(out, df, controller, parameters, rho, cols)
     return out
+
+
+def _shape_force(out: dict, df, controller: str, parameters: dict | None, rho, cols) -> None:
+    """F_E_max_Nm, and in ``basis`` the controller's D_max and whether it bounds it."""
+    needed = [f"{controller}.{n}[{i}]" for n in ("q_master", "q_slave", "f_master",
+                                                  "f_slave") for i in (0, 1)]
+    models = [(parameters or {}).get(k) for k in ("master_model", "slave_model")]
+    unavailable = out["basis"]["unavailable"]
+    if any(n not in cols for n in needed):
+        unavailable["F_E_max_Nm"] = "the controller's inputs are not recorded"
+    elif rho is None or any(m is None or len(m) < 5 for m in models):
+        unavailable["F_E_max_Nm"] = "rho or the controller's models unknown"
+    else:
+        out["F_E_max_Nm"] = float(np.max(tuning.shape_force(df, rho, *models,
+                                                            controller=controller)))
+        d_max = (parameters or {}).get("D_max")
+        if d_max is not None:
+            out["basis"].update(D_max=float(d_max),
+                                D_max_bounds_F_E=bool(out["F_E_max_Nm"] <= float(d_max)))
