@@ -1,13 +1,21 @@
-"""Shared fixtures: the repository root and a private FMU cache for the whole session."""
+"""Shared fixtures: the repository root and a private FMU cache for the whole session.
+
+Hypothesis keeps its example database and caches in a temporary folder, not in
+``.hypothesis/`` of the checkout.
+"""
 
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
+from hypothesis.configuration import set_hypothesis_home_dir
 
 ROOT = Path(__file__).resolve().parents[1]
+
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="cosim-hypothesis-"))
 
 
 @pytest.fixture(scope="session", autouse=True)
