@@ -4,9 +4,9 @@
 # feedforward cancellation a second one until the shape flywheel falls below its
 # threshold (about 30 s), after which p(t) = 0 and the contact is stable with >= 2 deg
 # of coordination error. Here the first phase is reproduced (the locked flywheel
-# empties at about 11 s) but not the second: with these gains the delayed
+# empties at about 14 s) but not the second: with these gains the delayed
 # feedforward does not destabilise the contact and the shape flywheel gains energy
-# (it recaptures damping). experiments/sweep_fig9.yaml sweeps the coordination
+# (it recaptures damping). experiments/fig9_sweep.py sweeps the coordination
 # bandwidth and the shape flywheel to show what it would take (experiments/README.md).
 include: contact_static.yaml
 description: static contact, 350 ms delay on both force sensors switched on at 5.5 s

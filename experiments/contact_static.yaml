@@ -24,7 +24,7 @@ blocks:
       #   of 5 Hz on the proximal and 10 Hz on the distal joint at the contact pose
       #   q1 = q2 = (0.343, 1.145) rad, where M_E (17) = [[1.035, 0.135], [0.135, 0.106]]
       #   kg m^2: Kp = omega^2 M_E[i,i], Kv = 2 zeta omega M_E[i,i]. Softer gains (the
-      #   testbed's 1.2 / 2.7 Hz) let the delayed contact pull the robots 4-10 deg apart,
+      #   testbed's 1.2 / 2.7 Hz) let the delayed contact pull the robots 4-11 deg apart,
       #   the paper reports under 0.5 deg.
       Kp: [1021.4, 420.14]        # [N m/rad]
       Kv: [65.022, 13.373]        # [N m s/rad]

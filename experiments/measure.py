@@ -28,8 +28,9 @@ MASTER_LINKS, SLAVE_LINKS, RHO = (0.14, 0.14), (0.38, 0.36), 15.0
 DELAY_AT = {"contact_delay_35ms": 5.5, "contact_delay_350ms": 5.5,
             "model_uncertainty_delay_35ms": 5.5, "no_passive_implementation": 5.5}
 #: When the human lets go in each experiment [s] (the end of its contact).
-RELEASE = {"contact_delay_35ms": 11.5, "contact_delay_350ms": 23.5,
-           "model_uncertainty_delay_35ms": 11.5, "no_passive_implementation": 11.5}
+RELEASE = {"contact_static": 4.0, "model_uncertainty": 4.0, "contact_delay_35ms": 11.5,
+           "contact_delay_350ms": 23.5, "model_uncertainty_delay_35ms": 11.5,
+           "no_passive_implementation": 11.5}
 
 
 def vec(r, name: str) -> np.ndarray:
@@ -58,8 +59,8 @@ def static_prediction(q: np.ndarray, f_master: np.ndarray) -> float:
     return float(np.linalg.norm(f2) / np.linalg.norm(f_master))
 
 
-def contact_figures(r, static=(2.5, 3.4), delay_at: float | None = 3.5,
-                    release: float = 9.5) -> ContactFigures:
+def contact_figures(r, static=(3.0, 3.9), delay_at: float | None = 5.5,
+                    release: float = 11.5) -> ContactFigures:
     t = r.times
     window = (t >= static[0]) & (t < static[1])
     qE = vec(r, "controller.qE")
@@ -121,7 +122,7 @@ def main(names: list[str]) -> None:
     for name in names or CONTACT:
         r = run(name)
         delay_at = DELAY_AT.get(name)
-        release = RELEASE.get(name, 9.5 if delay_at else 5.9)
+        release = RELEASE[name]
         fig = contact_figures(r, delay_at=delay_at, release=release)
         drained = f"{fig.drained_s:.2f} s" if fig.drained_s is not None else "never"
         margins = ", ".join(f"{g} {m:.3f} J" for g, m in fig.margins_J.items())

@@ -2,6 +2,7 @@
 # large and the slave's too small (a, b, d scaled by 1.2 and 0.8; link lengths
 # exact). The passivity checks must still pass (Theorem 1 item 1).
 include: contact_static.yaml
+paper: null                     # not one of the paper's figures: no comparison inherited
 description: static contact, controller inertias +20 % (master) and -20 % (slave)
 blocks:
   controller:

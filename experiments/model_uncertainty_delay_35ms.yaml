@@ -1,5 +1,6 @@
 # Model uncertainty (+20 % / -20 %) together with the 35 ms sensing delay.
 include: contact_delay_35ms.yaml
+paper: null                     # not one of the paper's figures: no comparison inherited
 description: 35 ms delay with controller inertias +20 % (master) and -20 % (slave)
 blocks:
   controller:

@@ -426,8 +426,10 @@ bonds:
     assert re.search(r"^bond  b  created [0-9.]+ J .*coupling FAIL$", text, re.MULTILINE)
     assert re.search(r"^warning: bond b: the sampled coupling created .* cure: a smaller "
                      r"time.step", text, re.MULTILINE)
+    # the spring's own books close (its sampled input against its storage): the created
+    # energy is the bond's alone
     assert json.loads((out / "audit.json").read_text())["summary"]["warnings"] == \
-        ["bonds.b.coupling", "blocks.spring.balance"]
+        ["bonds.b.coupling"]
     assert main(["audit", str(out)]) == 0
     assert main(["audit", str(out), "--strict"]) == 1
     assert main(["run", str(diagram), "--out", str(out), "--force", "--no-report",

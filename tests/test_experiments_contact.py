@@ -18,7 +18,7 @@ _spec.loader.exec_module(measure)
 
 def figures(name: str):
     return measure.contact_figures(measure.run(name), delay_at=measure.DELAY_AT.get(name),
-                                   release=measure.RELEASE.get(name, 9.5))
+                                   release=measure.RELEASE[name])
 
 
 @pytest.fixture(scope="module")

@@ -151,6 +151,21 @@ def test_a_time_event_is_taken_at_its_time_not_at_the_next_step():
     assert r.solver_stats["ball"]["events"] == 2   # the kick, the impact
 
 
+@pytest.mark.parametrize("t_kick", [0.0175, 0.0176, 0.0025 * 7])
+def test_a_time_event_on_a_substep_boundary_is_not_lost(t_kick):
+    """Four substeps of a 10 ms step end at t + k 2.5 ms; a kick on (or one rounding step
+    beside) such a boundary happens, at its time, in both loops."""
+    runs = [ball("substeps: 4", stop=0.2, engine=engine,
+                 parameters=f"{{t_kick: {t_kick}, v_kick: 5.0}}")
+            for engine in ("python", "compiled")]
+    for r in runs:
+        assert r["ball.kicked"][-1] == 1.0
+        # after the kick: v = -g t + 5 exactly (a parabola is exact for RK4)
+        late = r.times > t_kick + 1e-9
+        np.testing.assert_allclose(r["ball.v"][late], -G * r.times[late] + 5.0, atol=1e-9)
+    np.testing.assert_array_equal(runs[0].data, runs[1].data)
+
+
 def test_solver_settings_are_checked_with_their_place(msd_path):
     with pytest.raises(DiagramError) as err:
         cosim.loads(f"""

@@ -197,7 +197,7 @@ CLAIM = {"anyOf": [
 ]}
 
 PAPER = {
-    "type": "object",
+    "type": ["object", "null"],   # null: drop a section an included file has
     "additionalProperties": False,
     "properties": {
         "figure": {"type": "string"},

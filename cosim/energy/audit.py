@@ -24,9 +24,10 @@ one-port block, otherwise the meter.
   passes while |residual| <= tolerance x net transfer, the net transfer being
   the largest |transfer| at any time;
 * blocks: energy delivered (the bond transfer at a bonded port, the exact or
-  sampled energy at an open one) - change of storage - dissipation = balance
-  residual, checked against tolerance x the energy that went through (at least
-  the largest |stored energy|);
+  sampled energy at an open one; the sampled energy where the block's view of the
+  port is its own balance, which would make the check circular) - change of
+  storage - dissipation = balance residual, checked against tolerance x the
+  energy that went through (at least the largest |stored energy|);
 * groups: the weighted supply delivered through the boundary ports against minus
   the initial storage at every sample (energetic passivity (3); controller
   passivity (4)/(64) for a group holding the controller alone), with margin,
@@ -113,6 +114,14 @@ class _Ports:
         admittance, impedance = (a, b) if self.spec[a].sign > 0 else (b, a)
         return admittance, impedance, self.view(admittance)
 
+    def balance_input(self, name: str) -> np.ndarray:
+        """The energy in through a port that a block's balance is checked against: what
+        was delivered, except where the block's own view of the port *is* its balance
+        (a passive one-port): then the sampled energy, so the check is not circular."""
+        if self.spec[name].view == "balance":
+            return self.sampled[name]
+        return self.delivered(name)
+
     def delivered(self, name: str) -> np.ndarray:
         """Energy the neighbour delivered into the block through the port [J]: the bond's
         transfer at a bonded port, else the block's exact or sampled energy."""
@@ -169,7 +178,7 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
     for block in spec.blocks:
         if block.stored is None:
             continue
-        energy_in = sum(float(ports.delivered(p)[-1]) for p in block.ports)
+        energy_in = sum(float(ports.balance_input(p)[-1]) for p in block.ports)
         stored = ports.column(block.stored)
         dissipated = ports.column(block.dissipated) if block.dissipated else np.zeros(2)
         change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])

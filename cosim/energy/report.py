@@ -101,9 +101,8 @@ def warning_lines(audit: dict) -> list[str]:
             what = "created" if c["created_J"] > 0 else "destroyed"
             out.append(f"bond {name}: the sampled coupling {what} {fmt(abs(c['created_J']))} J, "
                        f"{fmt(100 * abs(c['fraction_of_net']))} % of the net transfer "
-                       f"(tolerance {fmt(100 * c['tolerance'])} %); cure: a smaller time.step, "
-                       f"a faster rate for the blocks of {' / '.join(b['ports'])}, or a "
-                       "coupling correction on the bond")
+                       f"(tolerance {fmt(100 * c['tolerance'])} %); cure: a smaller time.step "
+                       f"or a faster rate for the blocks of {' / '.join(b['ports'])}")
     for name, b in audit.get("blocks", {}).items():
         c = b.get("checks", {}).get("balance")
         if c and not c["passed"]:
@@ -236,7 +235,8 @@ _SECTIONS = (
       "under Gauss-Seidel agree by summation by parts and hide the created energy."),
      "No bonds."),
     ("blocks", "Block balances",
-     ("Energy delivered (the bond's transfer at a bonded port) - change of storage - "
+     ("Energy delivered (the bond's transfer at a bonded port; the sampled energy where "
+      "the block's view of the port is its own balance) - change of storage - "
       "dissipation, as a fraction of the energy through the block's ports."),
      "No block declares its stored energy."),
 )

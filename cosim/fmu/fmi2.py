@@ -9,7 +9,7 @@ is built per step.
 from __future__ import annotations
 
 import ctypes
-from ctypes import byref, c_double, c_int
+from ctypes import byref, c_double
 from pathlib import Path
 
 import numpy as np

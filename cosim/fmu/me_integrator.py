@@ -28,7 +28,9 @@ Events
 Every function returns ``(code, status)``: ``(-1, 0)`` when every call
 succeeded, else the index in ``FUNCTIONS`` of the function that failed (or
 ``len(FUNCTIONS)`` for "terminateSimulation", ``len(FUNCTIONS) + 1`` for an
-adaptive step that fell below the smallest allowed) and its status.
+adaptive step that fell below the smallest allowed, ``len(FUNCTIONS) + 2`` for a
+non-finite error estimate) and its status. An FMU with neither states nor event
+indicators takes its time events at the end of the communication step.
 ``stats`` counts accepted steps, events and rejected steps.
 """
 
@@ -60,7 +62,9 @@ FUNCTIONS = (("fmi2SetTime", SET_TIME), ("fmi2SetContinuousStates", ARRAY),
              ("fmi2NewDiscreteStates", NEW_STATES))
 #: What the codes past the FMI functions mean.
 EXTRA_CODES = ("fmi2NewDiscreteStates (terminateSimulation)",
-               "adaptive step below 1e-14 s (the model is too stiff for the tolerance)")
+               "adaptive step below 1e-14 max(1, |t|) s (the model is too stiff for the "
+               "tolerance)",
+               "the adaptive step's error estimate is not finite (NaN or Inf derivatives)")
 
 #: Solver names (YAML ``solver:``) and their ``method`` numbers.
 SOLVERS = {"rk4": 0, "rk45": 1}
@@ -341,6 +345,14 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
     ``dt_full`` (> 0 for RK4) is the step length of the whole window, h / substeps as the
     co-simulation FMUs compute it (t_end - t can differ from it in the last bit)."""
     t_start = t
+    if info[4] == 1 and next_event[0] <= t:  # a time event due already (rounding): now
+        stats[1] += 1
+        code, st = me_prepare(f, c, t, x)
+        if code >= 0:
+            return code, st
+        code, st = _handle_event(f, c, t, x, z_old, info)
+        if code >= 0:
+            return code, st
     while t < t_end:
         target = t_end
         timed = False
@@ -365,6 +377,8 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
                 if code >= 0:
                     return code, st
                 factor = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
+                if not math.isfinite(err):
+                    return 11, 3
                 if err <= 1.0:
                     if dt < target - t or step[0] <= 0.0 or factor < 1.0:
                         step[0] = dt * factor
@@ -372,7 +386,7 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
                 stats[2] += 1
                 dt *= factor
                 timed = False
-                if dt < _MIN_STEP:
+                if dt < _MIN_STEP * max(1.0, abs(t)):
                     return 10, 3
         t_new = target if dt == target - t or dt == dt_full else t + dt
         stats[0] += 1
@@ -385,7 +399,8 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
                                   atol)
             if code >= 0:
                 return code, st
-            t_new = t + b
+            if b != dt:
+                t_new = t + b
             code, st = me_prepare(f, c, t_new, x)
             if code >= 0:
                 return code, st
@@ -424,11 +439,12 @@ def me_integrate(f, c, t, h, x, k, xs, x0, z, z_old, z_try, info, next_event, fl
         return _advance(f, c, t, t + h, 0.0, x, k, xs, x0, z, z_old, z_try, info, next_event,
                         flags, stats, step, method, rtol, atol)
     dt = h / substeps
-    for i in range(substeps):
-        ti = t + i * dt
+    ti = t
+    for i in range(substeps):  # each substep starts where the last one ended
         t_next = t + h if i + 1 == substeps else ti + dt
         code, st = _advance(f, c, ti, t_next, dt, x, k, xs, x0, z, z_old, z_try, info,
                             next_event, flags, stats, step, method, rtol, atol)
         if code >= 0:
             return code, st
+        ti = t_next
     return -1, 0

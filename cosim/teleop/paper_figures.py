@@ -294,6 +294,10 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
     else:
         unavailable["p_off_s"] = f"{controller}.p not recorded"
 
+    # |F_E| over the whole run, with the rho the controller itself uses.
+    _shape_force(out, df, controller, parameters,
+                 rho if rho is not None else (parameters or {}).get("rho"), cols)
+
     # The contact phase.
     contact_keys = ("unstable_s", "qE_max_deg", "qE_final_deg", "force_ratio",
                     "predicted_ratio")
@@ -403,7 +407,6 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
                 unavailable["predicted_ratio"] = "the slave's Jacobian is singular at its pose"
         else:
             unavailable["predicted_ratio"] = "the mean human force is zero"
-    _shape_force(out, df, controller, parameters, rho, cols)
     return out
 
 

@@ -93,8 +93,9 @@ class FmuLowering:
         if self.model_exchange:  # cosim's integrator, the one the Python loop calls
             work = inst.work
             self.args[f"M{i}_f"] = inst.functions
-            self.args.update({f"M{i}_{name}": getattr(work, name) for name in ME_WORK})
-            self.settings = ", ".join(repr(getattr(work, name)) for name in ME_SETTINGS)
+            # the settings travel as arguments: a new tolerance compiles nothing new
+            self.args.update({f"M{i}_{name}": getattr(work, name)
+                              for name in ME_WORK + ME_SETTINGS})
             at = offset_in(slot.x, x)
             self.views = [f"x{i} = x[{at}:{at + slot.x.size}]"]
         else:
@@ -201,9 +202,8 @@ class FmuLowering:
             for ch in self.writes:
                 lines += self._values("set", ch)
         if self.model_exchange:
-            work = ", ".join(f"M{i}_{name}" for name in ME_WORK)
-            lines += self._me_call(
-                f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, {work}, {self.settings})")
+            work = ", ".join(f"M{i}_{name}" for name in ME_WORK + ME_SETTINGS)
+            lines += self._me_call(f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, {work})")
         elif self.version == 3:
             lines += self._call(f"F{i}_doStep", t, h, "True", f"B{i}.ctypes.data",
                                 f"B{i}.ctypes.data + 1", f"B{i}.ctypes.data + 2",
@@ -217,7 +217,7 @@ class FmuLowering:
 
     def key(self) -> str:
         """What of this FMU shapes the generated code (not its addresses)."""
-        me = f"me({self.settings})" if self.model_exchange else "cs"
+        me = "me" if self.model_exchange else "cs"
         return (f"fmi{self.version}:{me}:{self.inputs_change}:{self.inputs_feed_outputs}:"
                 f"{self.writes}:{self.reads}")
 
