@@ -26,11 +26,14 @@ import numpy as np
 import cosim
 from cosim.teleop import tuning
 
+import measure
+
 HERE = Path(__file__).resolve().parent
 C = "blocks.controller.parameters."
 SWITCH, STOP = 5.5, 40.0
-#: M_E (17) at the contact pose, as in contact_static.yaml [kg m^2].
-M_E = np.array([[1.03486, 0.135486], [0.135486, 0.106422]])
+#: M_E (17) at the contact pose of contact_static.yaml, q1 = q2 = (0.343, 1.145) rad [kg m^2].
+M_E = tuning.shape_inertia([0.34287, 1.14498], [0.34289, 1.14499], 15.0,
+                           (0.0889, 0.0072, 0.0113, 0.14, 0.14), (3.74, 0.2095, 0.286, 0.38, 0.36))
 BANDWIDTHS = {"1.25/2.5 Hz": [1.25, 2.5], "2.5/5 Hz": [2.5, 5.0], "5/10 Hz": [5.0, 10.0]}
 SHAPE_ENERGIES = [2.0, 5.0, 15.0]   # [J]
 D_MAX = [5.0, 50.0]                 # [N m]
@@ -47,30 +50,16 @@ def overrides(bandwidth, shape_energy: float, d_max: float) -> dict:
                                                 "mode": "release"}]}
 
 
-def unstable(times: np.ndarray, force: np.ndarray, begin: float, end: float,
-             window: float = 0.5, level: float = 5.0) -> list:
-    """Windows of ``window`` s between begin and end whose force peak-to-peak > level [N]."""
-    out = []
-    for a in np.arange(begin, end - window, window):
-        m = (times >= a) & (times < a + window)
-        if m.any() and force[m].max() - force[m].min() > level:
-            out.append(float(a))
-    return out
-
-
-def first(times: np.ndarray, condition: np.ndarray):
-    hit = np.flatnonzero(condition)
-    return float(times[hit[0]]) if hit.size else None
-
-
 def point(bandwidth, shape_energy: float, d_max: float) -> dict:
     r = cosim.load(HERE / "contact_delay_350ms.yaml",
                    overrides(bandwidth, shape_energy, d_max)).run()
-    t, force = r.times, -r["wall.F[1]"]
-    locked = first(t, r["controller.E_locked"] < 1e-3)
-    shape = first(t, (r["controller.E_shape"] < 1e-3) & (t > SWITCH))
-    p_off = first(t, (r["controller.p"] < 0.5) & (t > SWITCH))
-    after = unstable(t, force, locked + 1.0, STOP - 1.0) if locked else []
+    t = r.times
+    locked = measure.first_time(r, "controller.E_locked", 1e-3)
+    shape = measure.first_time(r, "controller.E_shape", 1e-3, SWITCH)
+    p_off = measure.first_time(r, "controller.p", 0.5, SWITCH)
+    # unstable windows (contact force peak-to-peak over 0.5 s above 5 N) after the locked
+    # flywheel is empty: the second phase
+    after = measure.unstable_windows(r, locked + 1.0, STOP - 1.0, 5.0) if locked else []
     qE = np.degrees(np.abs(np.column_stack([r["controller.qE[0]"], r["controller.qE[1]"]])))
     contact = (t > 2.5) & (t < STOP - 0.5)
     return {"locked_empty_s": locked, "shape_empty_s": shape, "p_off_s": p_off,
