@@ -346,12 +346,9 @@ def paper_comparisons(audit: dict, df, run: dict, parameters: dict | None = None
         given = _controller_parameters(context["parameters"].get(controller, {}))
         if parameters and parameters.get("rho") is not None:
             given["rho"] = float(parameters["rho"])
-        roles = _teleop_roles(controller, audit, run)
-        robots = {side: context["parameters"].get(roles[side], {})
-                  for side in ("master", "slave") if side in roles}
+        # the controller's models (its parameters over its defaults) give the link lengths
         options = {k: mine[k] for k in _PAPER_OPTIONS if mine and mine.get(k) is not None}
-        ours = paper_figures(df, controller, run=run, parameters=given, robots=robots,
-                             **options)
+        ours = paper_figures(df, controller, run=run, parameters=given, **options)
         out[controller] = {"ours": ours, "paper": mine,
                            "claims": dict((mine or {}).get("claims") or {}),
                            "notes": list(context["notes"])}
