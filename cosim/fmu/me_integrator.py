@@ -345,15 +345,15 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
     ``dt_full`` (> 0 for RK4) is the step length of the whole window, h / substeps as the
     co-simulation FMUs compute it (t_end - t can differ from it in the last bit)."""
     t_start = t
-    if info[4] == 1 and next_event[0] <= t:  # a time event due already (rounding): now
-        stats[1] += 1
-        code, st = me_prepare(f, c, t, x)
-        if code >= 0:
-            return code, st
-        code, st = _handle_event(f, c, t, x, z_old, info)
-        if code >= 0:
-            return code, st
     while t < t_end:
+        if info[4] == 1 and next_event[0] <= t:  # a time event due already (rounding): now
+            stats[1] += 1
+            code, st = me_prepare(f, c, t, x)
+            if code >= 0:
+                return code, st
+            code, st = _handle_event(f, c, t, x, z_old, info)
+            if code >= 0:
+                return code, st
         target = t_end
         timed = False
         if info[4] == 1 and t < next_event[0] <= t_end:  # nextEventTimeDefined
