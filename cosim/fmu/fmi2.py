@@ -27,7 +27,8 @@ from fmpy.fmi2 import (
 )
 
 from cosim.fmu.log import FmiCallError, FmuLog
-from cosim.fmu.me_integrator import SOLVERS, MeWork, me_failure, me_functions, me_integrate
+from cosim.fmu.me_integrator import (SOLVERS, MeWork, me_event_iteration, me_failure,
+                                     me_functions, me_integrate)
 
 try:  # formats the printf-style arguments of FMI 2 log messages natively
     from fmpy.logging import addLoggerProxy
@@ -217,13 +218,9 @@ class Fmi2ModelExchange(Fmi2Instance):
                 self._c, pointer(self.work.z_old), self.nz), "fmi2GetEventIndicators")
 
     def _event_iteration(self) -> None:
-        info = self._event_info
-        info.newDiscreteStatesNeeded = fmi2True
-        while info.newDiscreteStatesNeeded == fmi2True:
-            self.check(self.fmu.dll.fmi2NewDiscreteStates(self._c, byref(info)),
-                       "fmi2NewDiscreteStates")
-            if info.terminateSimulation == fmi2True:
-                raise FmiCallError("fmi2NewDiscreteStates (terminateSimulation)", 3, self.log)
+        code, status = me_event_iteration(self.functions, self._c_int, self.work.info)
+        if code >= 0:
+            raise FmiCallError(me_failure(code), status, self.log)
 
     def read_states(self, x: np.ndarray) -> None:
         """Copy the FMU's continuous states into ``x``."""

@@ -266,7 +266,8 @@ def _gap(z, z_old):
 
 
 @njit(cache=True)
-def _event_iteration(f, c, info):
+def me_event_iteration(f, c, info):
+    """fmi2NewDiscreteStates until the FMU needs no more (the event iteration)."""
     info[0] = 1  # newDiscreteStatesNeeded
     addr = info.ctypes.data
     while info[0] == 1:
@@ -284,7 +285,7 @@ def _handle_event(f, c, t, x, z_old, info):
     st = f[6](c)
     if st > 1:
         return 6, st
-    code, st = _event_iteration(f, c, info)
+    code, st = me_event_iteration(f, c, info)
     if code >= 0:
         return code, st
     st = f[7](c)
