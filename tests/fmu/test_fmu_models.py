@@ -17,7 +17,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from cosim.fmu.build import resolve_fmu
 
-REPO = Path(__file__).parents[1]
+REPO = Path(__file__).parents[2]
 FMUS = REPO / "fmus"
 M, K, C, X0 = 1.0, 100.0, 0.5, 0.1
 OUTPUTS = ["x", "v", "a", "E_stored", "E_dissipated", "E_port", "n_steps", "moving"]

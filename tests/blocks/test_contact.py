@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 import cosim
 
-from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
+from ..support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 KV = {"law": "kelvin_voigt", "stiffness": 3.3e4, "damping": 20.0}
 # Hunt-Crossley: the Wall documents lambda in s/m, i.e. f = k delta^e (1 + lambda rate).

@@ -10,7 +10,7 @@ import pytest
 import cosim
 from cosim.energy.audit import port_energy_series
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 
 def chain(h: float, algorithm: str = "gauss-seidel", c: float = 0.0):

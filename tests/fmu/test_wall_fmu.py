@@ -24,8 +24,8 @@ from cosim.blocks.contact import LAWS, Wall
 from cosim.fmu.block import FmuBlock
 from cosim.fmu.build import resolve_fmu
 
-from .conftest import ROOT
-from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
+from ..conftest import ROOT
+from ..support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 ENV = ROOT / "diagrams" / "environments"
 KV_PART, HC_PART, FMU_PART = (ENV / f"wall_{n}.yaml" for n in

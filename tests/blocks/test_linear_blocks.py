@@ -16,7 +16,7 @@ import pytest
 
 import cosim
 
-from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
+from ..support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 
 def lowpass_step(cutoff: float, h: float = 1e-3, stop: float = 0.05, method: str = "zoh"):

@@ -16,7 +16,7 @@ import pytest
 import cosim
 from cosim.errors import DiagramError
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 BALL = ROOT / "fmus" / "bouncing_ball"
 G, E, H0, V_MIN = 9.81, 0.7, 1.0, 0.1

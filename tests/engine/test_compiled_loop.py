@@ -16,7 +16,7 @@ from cosim.cli import main
 from cosim.errors import DiagramError
 from cosim.kernel import kernel
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 
 def both(text: str, **run):

@@ -29,7 +29,7 @@ from cosim import kinematics
 from cosim.teleop.controller import N_TANK, LeeLiController, control_law
 from cosim.teleop.pvfc import normalised_field
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 CONTACT = ROOT / "diagrams" / "teleop" / "lee_li_contact.yaml"
 ROBOTS = ROOT / "diagrams" / "robots"

@@ -11,7 +11,7 @@ import cosim
 from cosim.energy.report import fmt, markdown_report, summary_text, write_reports
 from cosim.teleop.paper_figures import KEYS, paper_figures
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 LEE_LI = ROOT / "diagrams" / "teleop" / "lee_li_contact.yaml"
 

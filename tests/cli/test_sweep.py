@@ -32,7 +32,7 @@ from cosim.sweep import (
 from cosim.sweep import run as sweep_run
 from cosim.sweep.experiment import build_tasks
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 GRID = {"blocks.coupling.parameters.k": [300.0, 400.0], "blocks.plant.parameters.v0": [0.5, 1.0]}

@@ -14,7 +14,7 @@ import pytest
 import cosim
 from cosim import Block, Parameter, PowerPortDecl, Signal
 
-from .support import Mass2D  # noqa: F401  (registers type test.Mass2D)
+from ..support import Mass2D  # noqa: F401  (registers type test.Mass2D)
 
 
 class Inertia2(Block):

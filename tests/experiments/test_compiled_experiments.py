@@ -13,7 +13,7 @@ import pytest
 
 import cosim
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 #: Experiment -> stop time [s] that covers its events.
 EXPERIMENTS = {

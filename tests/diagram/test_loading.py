@@ -23,7 +23,7 @@ import cosim
 from cosim.diagram.model import TimeSpec
 from cosim.diagram.overrides import parse_path, parse_value, split_override
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 MSD = ROOT / "fmus" / "msd"
 

@@ -13,7 +13,7 @@ import pytest
 import cosim
 from cosim.cli import main
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 DIAGRAM = ROOT / "diagrams" / "teleop" / "pd_contact.yaml"
 

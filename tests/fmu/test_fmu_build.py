@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 from cosim.fmu import build
 from cosim.fmu.build import FmuBuildError, FmuNotFoundError, build_fmu, resolve_fmu
 
-REPO = Path(__file__).parents[1]
+REPO = Path(__file__).parents[2]
 FMUS = REPO / "fmus"
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
 

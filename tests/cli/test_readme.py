@@ -8,7 +8,7 @@ import numpy as np
 
 import cosim
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 
 def _python_blocks() -> list[str]:

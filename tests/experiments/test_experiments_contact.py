@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 _spec = importlib.util.spec_from_file_location("measure", ROOT / "experiments" / "measure.py")
 measure = importlib.util.module_from_spec(_spec)

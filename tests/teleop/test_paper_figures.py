@@ -15,7 +15,7 @@ from cosim.diagram.schema import PAPER_QUANTITIES
 from cosim.errors import DiagramError
 from cosim.teleop.paper_figures import KEYS, QUANTITIES, paper_figures, static_prediction
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 DT = 1e-3
 MASTER_MODEL = (0.0889, 0.0072, 0.0113, 0.14, 0.14)

@@ -22,7 +22,7 @@ from ruamel.yaml import YAML
 import cosim
 from cosim.fmu.build import resolve_fmu
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 MASTER = {"a": 0.0889, "b": 0.0072, "d": 0.0113, "l1": 0.14, "l2": 0.14}
 SLAVE = {"a": 3.74, "b": 0.2095, "d": 0.286, "l1": 0.38, "l2": 0.36}

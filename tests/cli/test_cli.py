@@ -25,7 +25,7 @@ import pytest
 import cosim
 from cosim.cli import main
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 OSC = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 MSD_EXAMPLE = ROOT / "diagrams" / "examples" / "msd.yaml"

@@ -11,7 +11,7 @@ import pytest
 import cosim
 from cosim.fmu.build import resolve_fmu
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 OUTPUTS = ["x", "v", "E_stored", "E_dissipated", "E_port"]
 PARAMS = {"m": 1.5, "k": 80.0, "c": 0.4, "x0": 0.1}

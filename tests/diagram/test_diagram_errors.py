@@ -22,7 +22,7 @@ from cosim import Block, DiagramError, Parameter, PowerPortDecl, Signal
 from cosim.blocks.registry import BLOCK_TYPES
 from cosim.errors import Problem, format_path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MSD = REPO / "fmus" / "msd"  # source FMU: F (input, N); x [m], v [m/s], a, E_stored ... outputs
 
 

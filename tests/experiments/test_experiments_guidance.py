@@ -21,7 +21,7 @@ import cosim
 from cosim import kinematics
 from cosim.teleop.pvfc import normalised_field
 
-from .conftest import ROOT
+from ..conftest import ROOT
 
 TOOL = ROOT / "experiments" / "tool_rendering.yaml"
 PVFC = ROOT / "experiments" / "pvfc_energy.yaml"
