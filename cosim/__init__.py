@@ -9,11 +9,13 @@ from cosim.numba_cache import place_numba_cache
 
 place_numba_cache()  # before any cached kernel is defined
 
-from cosim.block import Block, BlockConfigError, PowerPortDecl  # noqa: E402
+from cosim.block import Block, PowerPortDecl  # noqa: E402
 from cosim.blocks import register_block  # noqa: E402
-from cosim.diagram.load import load, loads  # noqa: E402
 from cosim.diagram.model import Diagram  # noqa: E402
-from cosim.errors import CosimError, DiagramError, FmuError, SimulationError  # noqa: E402
+from cosim.errors import (  # noqa: E402
+    BlockConfigError, CosimError, DiagramError, FmuError, SimulationError,
+)
+from cosim.pipeline import Result, Simulation, load, loads  # noqa: E402
 from cosim.ports import PORT_KINDS, Parameter, PowerPort, Signal  # noqa: E402
 
 __version__ = "0.1.0"
@@ -28,6 +30,6 @@ def __getattr__(name: str):
 
 __all__ = [
     "Block", "BlockConfigError", "CosimError", "Diagram", "DiagramError", "FmuError",
-    "PORT_KINDS", "Parameter", "PowerPort", "PowerPortDecl", "Signal", "SimulationError",
-    "load", "loads", "register_block", "sweep",
+    "PORT_KINDS", "Parameter", "PowerPort", "PowerPortDecl", "Result", "Signal", "Simulation",
+    "SimulationError", "load", "loads", "register_block", "sweep",
 ]

@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cosim.errors import choices, did_you_mean
+from cosim.errors import BlockConfigError, choices, did_you_mean
 from cosim.ports import Parameter, PowerPort, Signal, power_port
 
 #: The largest integer parameter accepted (sizes, counts, seeds).
@@ -35,23 +35,6 @@ MAX_SIGNAL_SIZE = 100_000
 
 #: Parameter kinds that are not packed into the numeric parameter vector.
 NON_NUMERIC = ("any", "path")
-
-
-class BlockConfigError(ValueError):
-    """A block rejected its configuration.
-
-    Attributes
-    ----------
-    parameter : str or None
-        The parameter at fault, so the caller can point at its YAML line.
-    suggestion : str or None
-    """
-
-    def __init__(self, message: str, parameter: str | None = None,
-                 suggestion: str | None = None):
-        super().__init__(message)
-        self.parameter = parameter
-        self.suggestion = suggestion
 
 
 @dataclass(frozen=True)
@@ -314,7 +297,6 @@ class Block:
     def _resolve_power_ports(self) -> tuple[PowerPort, ...]:
         # Kinds, signals and causality are checked, with locations, by the plan.
         return self.declared_power_ports()
-
 
 
 def _number(spec: Parameter, value: Any) -> Any:

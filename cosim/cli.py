@@ -46,7 +46,7 @@ def _print_time_shares(seconds: dict) -> None:
 
 
 def cmd_run(args) -> int:
-    from cosim.diagram.load import load
+    from cosim.pipeline import load
     diagram = load(args.diagram, _overrides(args.set))
     out = Path(args.out) if args.out else _default_out(Path(args.diagram))
     _prepare_out(out, args.force)
@@ -108,7 +108,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from cosim.diagram.load import load
+    from cosim.pipeline import load
     diagram = load(args.diagram, _overrides(args.set))
     plan = diagram.plan()
     try:

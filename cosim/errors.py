@@ -159,3 +159,135 @@ class SimulationError(CosimError):
         self.step = step
         where = f"block '{block}'" if block else "the loop"
         super().__init__(f"{where} at t = {time:.9g} s (step {step}): {reason}")
+
+
+# ============================================================================ configuration
+
+class BlockConfigError(CosimError, ValueError):
+    """A block rejected its configuration.
+
+    Attributes
+    ----------
+    parameter : str or None
+        The parameter at fault, so the caller can point at its YAML line.
+    suggestion : str or None
+    """
+
+    def __init__(self, message: str, parameter: str | None = None,
+                 suggestion: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
+        self.suggestion = suggestion
+
+
+class UnknownBlockType(CosimError, LookupError):
+    """No block type of that name; carries a suggestion."""
+
+    def __init__(self, message: str, suggestion: str | None):
+        super().__init__(message + (f" ({suggestion})" if suggestion else ""))
+        self.message = message
+        self.suggestion = suggestion
+
+
+class SelectionError(CosimError, ValueError):
+    """An element selection (``port[0:2]``) that cannot be read or is out of range."""
+
+
+class AlgebraicLoop(CosimError, ValueError):
+    """A cycle of direct feedthrough; ``ports`` lists it as ``block.port`` strings."""
+
+    def __init__(self, ports: list[str]):
+        self.ports = ports
+        super().__init__(" -> ".join(ports + ports[:1]))
+
+
+class NotCompilable(CosimError):
+    """The plan has a block the compiled loop cannot run; the message says which."""
+
+
+# ============================================================================ FMUs
+
+#: FMI status codes by value (the same in FMI 2.0 and 3.0).
+FMI_STATUS_NAMES = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+
+
+class FmuNotFoundError(FmuError, FileNotFoundError):
+    """A path is neither a ``.fmu`` file nor a source FMU directory."""
+
+
+class FmuBuildError(FmuError, RuntimeError):
+    """An FMU cannot be built (bad sources, compiler errors, no gcc)."""
+
+
+class FmiCallError(FmuError):
+    """An FMI function returned Error or Fatal (or Discard where that is not allowed).
+
+    Parameters
+    ----------
+    function : str
+    status : int
+    log : FmuLog
+        The instance's log; its last messages are quoted.
+    """
+
+    def __init__(self, function: str, status: int, log):
+        self.function = function
+        self.status = status
+        super().__init__(f"{function} returned {FMI_STATUS_NAMES.get(status, status)}"
+                         + (f"; the FMU logged:{log.tail()}" if log.messages else
+                            " (the FMU logged nothing)"))
+
+
+# ============================================================================ running
+
+class NonFiniteError(SimulationError):
+    """A NaN or Inf appeared on a signal."""
+
+
+class NonFiniteFound(CosimError):
+    """Raised by the loops' finite check: the error to report and the rows to drop.
+
+    Attributes
+    ----------
+    error : NonFiniteError
+    row : int
+        First recorded row to drop.
+    step_row : int
+        First base step to drop.
+    """
+
+    def __init__(self, error: SimulationError, row: int, step: int):
+        super().__init__(str(error))
+        self.error = error
+        self.row = row
+        self.step_row = step
+
+
+class RunFilesError(CosimError):
+    """A run directory lacks what the audit needs."""
+
+
+class SweepError(CosimError):
+    """A sweep cannot start: no distributed package, no workers, bad options."""
+
+
+class RunInterrupt(BaseException):
+    """Raised asynchronously into a simulating thread to stop it.
+
+    A ``BaseException`` like ``KeyboardInterrupt``, not a ``CosimError``, on purpose:
+    it must pass through every ``except Exception`` of a block's code.
+    """
+
+
+class RunTimeout(RunInterrupt):
+    """A sweep point's deadline passed."""
+
+
+class RunAborted(RunInterrupt):
+    """The sweep was interrupted."""
+
+
+# ============================================================================ warnings
+
+class RecordingSizeWarning(UserWarning):
+    """The recording of a run would take a lot of memory."""

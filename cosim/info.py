@@ -71,7 +71,7 @@ def describe(target: str) -> str:
     """Describe an FMU path, a YAML diagram or a registered block type."""
     path = Path(target)
     if path.suffix in (".yaml", ".yml"):
-        from cosim.diagram.load import load
+        from cosim.pipeline import load
         plan = load(path).plan()
         try:
             parts = [f"diagram {path}: {len(plan.blocks)} blocks, order "

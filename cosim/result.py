@@ -1,6 +1,7 @@
 """What a run leaves behind: the time series, port energies, status, and the files.
 
-``result.df`` is a pandas DataFrame with a ``time`` column [s] and one column
+A :class:`Recording` is what a loop returns; it knows nothing of the audit
+(:class:`cosim.pipeline.Result` adds it). ``recording.df`` is a pandas DataFrame with a ``time`` column [s] and one column
 per recorded signal element. ``result.save(DIR)`` writes
 ``DIR/timeseries.parquet`` (or ``.csv``) and ``DIR/run.json``, each atomically
 (temporary file, then rename), so a crash never leaves a file that looks
@@ -10,34 +11,30 @@ complete.
 from __future__ import annotations
 
 import json
-import os
 import platform
 import sys
-import tempfile
-from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from cosim.files import atomic_path
 
-@contextmanager
-def atomic_path(target: Path):
-    """Yield a temporary path next to ``target``; rename it onto ``target`` on success."""
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for everyone to read
-    try:
-        yield Path(tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+def _jsonable(value):
+    """``value`` with what JSON cannot hold (paths, numpy scalars) as text or lists."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return str(value)
 
 
 def _versions() -> dict:
@@ -50,8 +47,8 @@ def _versions() -> dict:
     return out
 
 
-class Result:
-    """The outcome of a run.
+class Recording:
+    """The outcome of a run, as the loop recorded it.
 
     Attributes
     ----------
@@ -98,17 +95,14 @@ class Result:
         self.overrides = dict(plan.diagram.overrides)
         self.source = str(plan.diagram.source) if plan.diagram.source else None
         self.record_every = plan.record_every
-        self.audit_spec = plan.audit_spec
-        #: What the experiment says the paper reports (its ``paper:`` section), and the
-        #: controller parameters the report's paper comparison needs.
+        #: What the experiment says the paper reports (its ``paper:`` section), and every
+        #: block's parameters as the YAML gave them (what a report panel may need).
         self.paper = plan.diagram.doc.data.get("paper")
-        self.parameters = {b.name: dict(b.parameters) for b in plan.diagram.blocks
-                           if b.type == "LeeLiController"}
+        self.parameters = {b.name: _jsonable(b.parameters) for b in plan.diagram.blocks}
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
                              if (stats := getattr(b, "solver_stats", lambda: None)())}
         self._df = None
-        self._audit = None
         self.set_engine("python", "", 0.0)
         self.block_seconds = None
 
@@ -138,23 +132,6 @@ class Result:
         """The samples of one recorded column."""
         return self.data[:, self.columns.index(column)]
 
-    def audit(self) -> dict:
-        """The energy audit of this run (see :mod:`cosim.energy.audit`).
-
-        Raises
-        ------
-        ValueError
-            If the run was recorded with ``record.every`` > 1 (the audit needs
-            every base step).
-        """
-        if self._audit is None:
-            from cosim.energy.audit import audit
-            if self.record_every != 1:
-                raise ValueError("the audit needs every base step recorded; this run used "
-                                 f"record.every = {self.record_every}")
-            self._audit = audit(self.times, self.__getitem__, self.audit_spec)
-        return self._audit
-
     def run_info(self) -> dict:
         """The content of ``run.json``."""
         return {
@@ -180,7 +157,6 @@ class Result:
             "model_exchange": self.solver_stats,
             "bonds": {name: ports for name, ports in self.bonds},
             "record_every": self.record_every,
-            "audit_spec": self.audit_spec.to_dict(),
             "paper": self.paper,
             "parameters": self.parameters,
             "versions": _versions(),
@@ -214,5 +190,5 @@ class Result:
         return directory
 
     def __repr__(self) -> str:
-        return (f"<Result {self.status}: {self.steps} steps, {self.data.shape[0]} samples x "
+        return (f"<{type(self).__name__} {self.status}: {self.steps} steps, {self.data.shape[0]} samples x "
                 f"{len(self.columns)} signals, {self.wall_time:.3f} s>")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 
 from cosim.block import Block
-from cosim.errors import CosimError, choices, did_you_mean
+from cosim.errors import CosimError, UnknownBlockType, choices, did_you_mean
 
 BLOCK_TYPES: dict[str, type[Block]] = {}
 
@@ -23,15 +23,6 @@ def register_block(cls: type[Block]) -> type[Block]:
         raise ValueError(f"block type '{cls.type_name}' is registered twice")
     BLOCK_TYPES[cls.type_name] = cls
     return cls
-
-
-class UnknownBlockType(CosimError, LookupError):
-    """No block type of that name; carries a suggestion."""
-
-    def __init__(self, message: str, suggestion: str | None):
-        super().__init__(message + (f" ({suggestion})" if suggestion else ""))
-        self.message = message
-        self.suggestion = suggestion
 
 
 def block_type(name: str) -> type[Block]:

@@ -1,8 +1,8 @@
 """The validated description of a diagram: typed specs that remember their YAML path.
 
-A :class:`Diagram` is what ``cosim.load`` returns. It knows where every value
-came from (for errors), can be planned (:meth:`Diagram.plan`) and run
-(:meth:`Diagram.run`).
+A :class:`Diagram` is data only: it knows where every value came from (for
+errors) and nothing of running. :class:`cosim.pipeline.Simulation` is the
+diagram that plans, runs, audits and validates itself; ``cosim.load`` returns one.
 """
 
 from __future__ import annotations
@@ -171,28 +171,3 @@ class Diagram:
         """sha256 of the resolved diagram (after includes and overrides)."""
         blob = json.dumps(self.doc.data, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()
-
-    # ----------------------------------------------------------------- actions
-    def plan(self, **options):
-        """Resolve everything for a run; see :class:`cosim.engine.plan.Plan`."""
-        from cosim.engine.plan import Plan
-        return Plan(self, **options)
-
-    def run(self, stop_time: float | None = None, progress: bool = False,
-            engine: str | None = None, profile: bool = False, **options):
-        """Plan and run the diagram; returns a :class:`cosim.result.Result`.
-
-        ``progress`` shows a progress bar (simulated time, speed) when stderr is a
-        terminal. ``engine`` (``auto``, ``compiled``, ``python``) overrides the
-        diagram's ``engine:``; ``profile`` times each block in the compiled loop.
-        """
-        from cosim.engine.engines import run_with_engine
-        plan = self.plan(stop_time=stop_time, **options)
-        try:
-            return run_with_engine(plan, engine or self.engine, progress, profile)
-        finally:
-            plan.close()
-
-    def validate(self) -> None:
-        """Build the plan and release it: raises DiagramError with every problem."""
-        self.plan().close()

@@ -10,12 +10,8 @@ import pandas as pd
 
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
-from cosim.errors import CosimError
-from cosim.result import atomic_path
-
-
-class RunFilesError(CosimError):
-    """A run directory lacks what the audit needs."""
+from cosim.errors import CosimError, RunFilesError
+from cosim.files import atomic_path
 
 
 def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:

@@ -40,7 +40,7 @@ import numpy as np
 
 from cosim.energy.audit import audit as compute
 from cosim.energy.spec import AuditSpec, PortSpec
-from cosim.result import atomic_path
+from cosim.files import atomic_path
 from cosim.teleop.paper_figures import QUANTITIES, paper_figures
 
 #: The block type whose panels (the paper's figures) the HTML report adds.

@@ -8,7 +8,8 @@ bit-identical results, so the choice changes only the speed.
 
 from __future__ import annotations
 
-from cosim.errors import DiagramError, Problem
+from cosim.engine.loop import PythonLoop
+from cosim.errors import DiagramError, NotCompilable, Problem
 
 ENGINES = ("auto", "compiled", "python")
 
@@ -27,7 +28,7 @@ def run_with_engine(plan, engine: str = "auto", progress: bool = False,
 
     Returns
     -------
-    Result
+    Recording
         With ``engine`` (``"compiled"`` or ``"python"``), ``engine_note`` (why
         the Python loop ran, or how the compiled loop was obtained) and
         ``compile_time`` [s] (0 for the Python loop).
@@ -41,38 +42,34 @@ def run_with_engine(plan, engine: str = "auto", progress: bool = False,
 
 
 def choose_loop(plan, engine: str = "auto", profile: bool = False):
-    """``(loop, note)``: the compiled loop ready to run, or None for the Python loop.
+    """``(loop, note)``: the loop to run ``plan`` with, and why that one.
 
-    Compiling (or loading from the cache) happens here, so that a caller can keep
-    it out of a run's time limit.
+    The loop is a :class:`~cosim.engine.compiled.CompiledLoop` ready to run, or a
+    :class:`~cosim.engine.loop.PythonLoop`. Compiling (or loading from the cache)
+    happens here, so that a caller can keep it out of a run's time limit.
     """
     if engine not in ENGINES:
         raise DiagramError(_problem(plan, f"unknown engine {engine!r}",
                                     "use auto, compiled or python"))
     if engine == "python":
-        return None, "asked for"
+        return PythonLoop(), "asked for"
     return _compile(plan, engine, profile)
 
 
 def run_chosen(plan, chosen, progress: bool = False):
-    """Run ``plan`` with what :func:`choose_loop` returned."""
+    """Run ``plan`` with what :func:`choose_loop` returned; a :class:`Recording`."""
     loop, note = chosen
-    if loop is None:
-        from cosim.engine.loop import run_plan
-        result = run_plan(plan, progress=progress)
-        result.set_engine("python", note, 0.0)
-        return result
-    from cosim.engine.compiled import run_compiled
-    result = run_compiled(plan, loop, progress=progress)
-    result.set_engine("compiled", note, loop.compile_time)
-    return result
+    recording = loop.run(plan, progress=progress)
+    recording.set_engine(loop.name, note, loop.compile_time)
+    return recording
 
 
 def _compile(plan, engine: str, profile: bool):
-    """(loop, note): the compiled loop, or None and the reason it could not be made."""
+    """(loop, note): the compiled loop, or the Python loop and why no compiled one."""
+    # numba's machinery loads only when a compiled loop is asked for
     from numba.core.errors import NumbaError
 
-    from cosim.engine.compiled import NotCompilable, prepare
+    from cosim.engine.compiled import prepare
     try:
         loop = prepare(plan, profile)
     except (NotCompilable, NumbaError) as exc:
@@ -82,7 +79,7 @@ def _compile(plan, engine: str, profile: bool):
             raise DiagramError(_problem(plan, f"engine: compiled is not possible: {reason}",
                                         "use engine: auto to fall back to the Python "
                                         "loop")) from None
-        return None, reason
+        return PythonLoop(reason), reason
     return loop, f"{loop.origin}, {loop.compile_time:.2f} s"
 
 

@@ -23,31 +23,35 @@ recording up to the last complete sample.
 
 from __future__ import annotations
 
-import sys
 import time as _time
 
-import numpy as np
-
-from cosim.engine.observers import Recorder, make_observers
+from cosim.engine.observers import make_observers
 from cosim.engine.passes import plan_passes
 from cosim.engine.plan import Plan
-from cosim.errors import SimulationError
-from cosim.result import Result
-
-#: Recorded rows between two checks for NaN/Inf (and meterings, progress updates). The
-#: compiled loop returns to Python at each check, so this also sets its chunk length.
-CHECK_EVERY = 8192
+from cosim.engine.runtime import CHECK_EVERY, ProgressBar, apply_event, check_finite
+from cosim.errors import NonFiniteFound, SimulationError
+from cosim.result import Recording
 
 
-def _apply_event(plan: Plan, event) -> None:
-    slot = plan.slots[event.slot]
-    if event.parameter is not None:
-        slot.block.set_parameter(event.parameter, event.value, slot.p)
-    else:
-        plan.s[event.input_index] = event.value
+class PythonLoop:
+    """The Python implementation of the loop interface (:class:`cosim.engine.runtime.Loop`).
 
+    Parameters
+    ----------
+    note : str
+        Why this loop runs rather than the compiled one.
+    """
 
-def run_plan(plan: Plan, progress: bool = False) -> Result:
+    name = "python"
+    compile_time = 0.0
+
+    def __init__(self, note: str = ""):
+        self.note = note
+
+    def run(self, plan: Plan, progress: bool = False) -> Recording:
+        return run_plan(plan, progress)
+
+def run_plan(plan: Plan, progress: bool = False) -> Recording:
     """Run a plan from start to stop.
 
     Parameters
@@ -58,7 +62,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
 
     Returns
     -------
-    Result
+    Recording
         With ``status`` ``"ok"``, ``"failed"`` (``error`` says where and when)
         or ``"interrupted"`` (Ctrl-C); the recording up to the last complete
         sample is kept in every case.
@@ -95,7 +99,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
             while n == next_event:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
-                _apply_event(plan, event)
+                apply_event(plan, event)
                 # The change shows from t_n on, also where the output pass would skip it.
                 current.output(t, current.u, current.x, current.p, current.y)
                 next_event = events[0].step if events else -1
@@ -137,18 +141,18 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
             for observe in see_inputs:
                 observe(n, s)
             if recorder.rows - checked >= CHECK_EVERY:
-                _check_finite(plan, recorder, checked)
+                check_finite(plan, recorder, checked)
                 checked = recorder.rows
                 meter.consume(store.rows)
                 if bar is not None:
                     bar.show(times[n])
             n += 1
-        _check_finite(plan, recorder, checked)
+        check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
         status = "interrupted"
         error = SimulationError("interrupted by the user (Ctrl-C)",
                                 current.block.name if current else None, float(times[at]), at)
-    except _NonFinite as bad:
+    except NonFiniteFound as bad:
         status, error = "failed", bad.error
         recorder.truncate(bad.row)
         store.truncate(bad.step_row if store is not recorder else bad.row)
@@ -161,69 +165,4 @@ def run_plan(plan: Plan, progress: bool = False) -> Result:
     if bar is not None:
         bar.close(times[n])
     wall = _time.perf_counter() - wall0
-    return Result(plan, recorder, meter, status, error, wall, n)
-
-
-class ProgressBar:
-    """A tqdm bar over simulated time with the real-time factor, on terminals only."""
-
-    def __init__(self, plan: Plan, wall0: float):
-        self.bar = None
-        if not sys.stderr.isatty():
-            return
-        from tqdm import tqdm
-        self.start, self.wall0 = plan.start, wall0
-        self.bar = tqdm(total=plan.stop - plan.start, unit="s", unit_scale=False,
-                        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim {postfix}",
-                        leave=False, file=sys.stderr, mininterval=0.25)
-
-    def show(self, t: float) -> None:
-        if self.bar is None:
-            return
-        wall = _time.perf_counter() - self.wall0
-        self.bar.n = t - self.start
-        self.bar.set_postfix_str(f"{(t - self.start) / max(wall, 1e-9):.1f}x real time",
-                                 refresh=False)
-        self.bar.refresh()
-
-    def close(self, t: float) -> None:
-        if self.bar is not None:
-            self.show(t)
-            self.bar.close()
-
-
-class _NonFiniteError(SimulationError):
-    """A NaN or Inf appeared on a signal."""
-
-
-class _NonFinite(Exception):
-    def __init__(self, error: SimulationError, row: int, step: int):
-        self.error = error
-        self.row = row        # first recorded row to drop
-        self.step_row = step  # first base step to drop
-
-
-def _check_finite(plan: Plan, recorder: Recorder, begin: int) -> None:
-    """Raise _NonFinite naming the first output that went NaN/Inf.
-
-    Inputs are copies of outputs (or checked constants), so the origin of a
-    non-finite value is always an output; the recording keeps only rows that
-    are finite throughout.
-    """
-    bad = recorder.first_non_finite(begin)
-    if bad is None:
-        return
-    first_row = bad[0]
-    outputs = recorder.index < plan.layout.n_outputs
-    data = recorder.data[first_row:recorder.rows]
-    rows, cols = np.nonzero(~np.isfinite(data) & outputs)
-    if rows.size:
-        row, col = first_row + int(rows[0]), int(cols[0])
-    else:  # only a recorded input shows it: name the input
-        row, col = bad
-    step = int(recorder.steps[row])
-    name = plan.record_columns[col]
-    value = recorder.data[row, col]
-    error = _NonFiniteError(f"signal {name} became {value} (not finite)",
-                            name.split(".")[0], float(plan.times[step]), step)
-    raise _NonFinite(error, first_row, int(recorder.steps[first_row]))
+    return Recording(plan, recorder, meter, status, error, wall, n)

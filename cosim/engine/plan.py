@@ -29,15 +29,14 @@ from cosim.diagram.model import Diagram
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
-from cosim.errors import CosimError, DiagramError, Problem, ProblemCollector, choices, did_you_mean
+from cosim.errors import (
+    CosimError, DiagramError, Problem, ProblemCollector, RecordingSizeWarning, choices,
+    did_you_mean,
+)
 
 
 #: Above this many bytes of recording the plan warns (COSIM_RECORD_LIMIT_BYTES overrides).
 RECORD_LIMIT_BYTES = 2 * 2 ** 30
-
-
-class RecordingSizeWarning(UserWarning):
-    """The recording of a run would take a lot of memory."""
 
 
 @dataclass
@@ -125,8 +124,6 @@ class Plan:
             self._resolve_events(layout, problems)
             self._resolve_record(layout, problems)
             problems.raise_if_any()
-            from cosim.energy.spec import build_spec
-            self.audit_spec = build_spec(self)
             self._allocate(layout)
         except BaseException:
             self.close()

@@ -19,6 +19,8 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass
 
+from cosim.errors import AlgebraicLoop
+
 
 @dataclass(frozen=True)
 class Edge:
@@ -28,14 +30,6 @@ class Edge:
     src_port: str
     dst_block: int
     dst_port: str
-
-
-class AlgebraicLoop(ValueError):
-    """A cycle of direct feedthrough; ``ports`` lists it as ``block.port`` strings."""
-
-    def __init__(self, ports: list[str]):
-        self.ports = ports
-        super().__init__(" -> ".join(ports + ports[:1]))
 
 
 def _strongly_connected(n: int, succ: list[set[int]]) -> list[list[int]]:

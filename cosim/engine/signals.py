@@ -11,6 +11,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from cosim.errors import SelectionError
+
 _SELECTION = re.compile(r"^(?P<port>.+?)\[(?P<sel>[^\[\]]*)\]$")
 
 
@@ -32,10 +34,6 @@ class PortRef:
 
     def __str__(self) -> str:
         return f"{self.block}.{self.port}" + (f"[{self.selection}]" if self.selection else "")
-
-
-class SelectionError(ValueError):
-    """An element selection that cannot be read or is out of range."""
 
 
 def parse_ref(text: str, port_names=None) -> PortRef:

@@ -33,7 +33,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.errors import FmuError
+from cosim.errors import FmuBuildError, FmuError, FmuNotFoundError
 
 __all__ = [
     "FmuBuildError",
@@ -57,14 +57,6 @@ CFLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-std=c99", "-ffp-contract=off",
 LIBS = ("-lm",)
 #: Bump when the packaging changes, to invalidate cached FMUs.
 BUILDER_VERSION = "1"
-
-
-class FmuNotFoundError(FmuError, FileNotFoundError):
-    """Raised when a path is neither a ``.fmu`` file nor a source FMU directory."""
-
-
-class FmuBuildError(FmuError, RuntimeError):
-    """Raised when an FMU cannot be built (bad sources, compiler errors, no gcc)."""
 
 
 @dataclass

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 
-STATUS_NAMES = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+from cosim.errors import FMI_STATUS_NAMES, FmiCallError  # noqa: F401 (FmiCallError: its old home)
 
 
 class FmuLog:
@@ -25,27 +25,10 @@ class FmuLog:
     def add(self, status: int, category: bytes | str | None, message: bytes | str | None) -> None:
         def text(v):
             return v.decode("utf-8", "replace") if isinstance(v, bytes) else (v or "")
-        self.messages.append(f"[{STATUS_NAMES.get(status, status)}] {text(category)}: "
+        self.messages.append(f"[{FMI_STATUS_NAMES.get(status, status)}] {text(category)}: "
                              f"{text(message)}".replace(": : ", ": "))
 
     def tail(self, n: int = 10) -> str:
         """The last ``n`` messages as indented lines ('' when there are none)."""
         lines = list(self.messages)[-n:]
         return "".join(f"\n    {line}" for line in lines)
-
-
-class FmiCallError(RuntimeError):
-    """An FMI function returned Error or Fatal (or Discard where that is not allowed).
-
-    Attributes
-    ----------
-    function : str
-    status : int
-    """
-
-    def __init__(self, function: str, status: int, log: FmuLog):
-        self.function = function
-        self.status = status
-        super().__init__(f"{function} returned {STATUS_NAMES.get(status, status)}"
-                         + (f"; the FMU logged:{log.tail()}" if log.messages else
-                            " (the FMU logged nothing)"))

@@ -27,6 +27,7 @@ from typing import Any
 from cosim.diagram.load import _resolve_includes, load_doc
 from cosim.diagram.located import LocatedDoc, read_yaml, relative_to_source
 from cosim.errors import CosimError, DiagramError, Location, Problem
+from cosim.pipeline import Simulation
 from cosim.sweep.points import Point, check_range
 from cosim.sweep.worker import Task
 
@@ -222,7 +223,7 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
         try:
             diagram = load_doc(copy.deepcopy(experiment.doc), experiment.path, point_overrides)
             if validate == "all" or point.index == points[0].index:
-                diagram.validate()
+                Simulation.of(diagram).validate()
             files = []
             for spec in diagram.blocks:
                 if spec.fmu is not None:

@@ -22,8 +22,8 @@ from typing import Any
 
 import pandas as pd
 
-from cosim.errors import CosimError
-from cosim.result import atomic_path
+from cosim.errors import CosimError, SweepError
+from cosim.files import atomic_path
 from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.points import Point, make_points
 from cosim.sweep.worker import VERDICTS, abort_running, run_point
@@ -36,10 +36,6 @@ WORKER_WAIT_S = 120.0
 
 #: Leading columns of every sweep table (the swept paths come after ``point``).
 FIXED = ("seed", "status", "wall_time_s")
-
-
-class SweepError(CosimError):
-    """A sweep cannot start: no distributed package, no workers, bad options."""
 
 
 def _distributed():

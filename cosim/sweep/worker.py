@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.errors import RunAborted, RunTimeout
+
 #: Prefixes of the headline figures that are verdicts (True/False), not numbers.
 VERDICTS = ("passed:", "coupling_passed:")
 
@@ -88,16 +90,6 @@ class Task:
     keep_series: bool = False
     sweep: str | None = None
 
-
-class RunTimeout(BaseException):
-    """Raised asynchronously in the simulating thread when its deadline passes."""
-
-
-class RunAborted(BaseException):
-    """Raised asynchronously in the simulating thread when the sweep is interrupted."""
-
-
-# ============================================================================ setup
 
 def dask_setup(worker) -> None:
     """Dask preload hook of the embedded cluster's workers: leave Ctrl-C to the client.
@@ -295,20 +287,15 @@ def run_point(task: Task, blobs: dict) -> dict:
 
 
 def _run(task: Task, blobs: dict, out: dict) -> dict:
-    from cosim.diagram.model import Diagram
-    from cosim.engine.engines import choose_loop, run_chosen
+    from cosim.pipeline import Simulation
 
     doc = task.doc
     for where, sha, name in task.files:
         _set(doc.data, tuple(where), str(materialize(sha, name, blobs[sha])))
-    diagram = Diagram(doc, Path(task.source) if task.source else None, dict(task.overrides))
-    plan = diagram.plan()
-    try:
-        chosen = choose_loop(plan, diagram.engine)  # compiling is not the run's time
-        reason, result = call_guarded(lambda: run_chosen(plan, chosen), task.timeout_s,
-                                      task.sweep)
-    finally:
-        plan.close()
+    simulation = Simulation(doc, Path(task.source) if task.source else None,
+                            dict(task.overrides))
+    with simulation.prepared() as ready:  # compiling is not the run's time
+        reason, result = call_guarded(ready.run, task.timeout_s, task.sweep)
     if reason is not None:
         raise reason
     figures: dict = {}

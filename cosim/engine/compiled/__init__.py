@@ -16,18 +16,19 @@ import numba
 import numpy as np
 
 from cosim.engine.compiled.cache import load_loop
-from cosim.engine.compiled.codegen import NotCompilable, generate
+from cosim.engine.compiled.codegen import generate
 from cosim.engine.compiled.fmi_calls import FUNCTIONS
-from cosim.engine.loop import CHECK_EVERY
 from cosim.engine.observers import make_observers
-from cosim.errors import SimulationError
-from cosim.result import Result
+from cosim.engine.runtime import CHECK_EVERY, ProgressBar, apply_event, check_finite
+from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable, SimulationError
+from cosim.result import Recording
 
 __all__ = ["CompiledLoop", "NotCompilable", "prepare", "run_compiled"]
 
 
 class CompiledLoop:
-    """A plan's compiled loop, ready to run once.
+    """A plan's compiled loop, ready to run once: the compiled implementation of the
+    loop interface (:class:`cosim.engine.runtime.Loop`).
 
     Attributes
     ----------
@@ -39,6 +40,8 @@ class CompiledLoop:
     profile : ndarray or None
         With profiling, the time spent in each slot's calls, then in the whole loop [ns].
     """
+
+    name = "compiled"
 
     def __init__(self, plan, profile: bool = False):
         t0 = _time.perf_counter()
@@ -88,6 +91,10 @@ class CompiledLoop:
             self.store.rows = int(self.rows[1])
         return int(self.cursor[4])
 
+    def run(self, plan, progress: bool = False) -> Recording:
+        """Run ``plan`` (the one this loop was made for); see :func:`run_compiled`."""
+        return run_compiled(plan, self, progress)
+
 
 def prepare(plan, profile: bool = False) -> CompiledLoop:
     """Generate and compile (or load) the loop for ``plan``.
@@ -102,9 +109,8 @@ def prepare(plan, profile: bool = False) -> CompiledLoop:
     return CompiledLoop(plan, profile)
 
 
-def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
+def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     """Run ``plan`` with its compiled ``loop``; the same contract as ``run_plan``."""
-    from cosim.engine.loop import ProgressBar, _apply_event, _check_finite, _NonFinite
     recorder, store, meter = loop.recorder, loop.store, loop.meter
     times, cursor = plan.times, loop.cursor
     n_steps = plan.n_steps
@@ -122,45 +128,37 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
             while events and events[0].step == n:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
-                _apply_event(plan, event)
+                apply_event(plan, event)
                 current.output(times[n], current.u, current.x, current.p, current.y)
             current = None
             n_end = events[0].step if events else n_steps + 1
             cursor[0] = -1
             code = loop.chunk(n, n_end, checked)
             n = int(cursor[4])
-            if code == 1:
-                raise _FmiFailure()
+            if code == 1:  # an FMI call failed: the cursor says which, where and when
+                raise FmiCallError(FUNCTIONS[int(cursor[2])], int(cursor[3]),
+                                   plan.slots[int(cursor[0])].block.instance.log)
             if code == 2:
                 break
             if recorder.rows - checked >= CHECK_EVERY:
                 if cursor[5]:  # else the search would find nothing
-                    _check_finite(plan, recorder, checked)
+                    check_finite(plan, recorder, checked)
                 checked = recorder.rows
                 meter.consume(store.rows)
                 if bar is not None:
                     bar.show(times[n - 1])
         if cursor[5]:
-            _check_finite(plan, recorder, checked)
+            check_finite(plan, recorder, checked)
     except KeyboardInterrupt:
         n = loop.sync()
         status = "interrupted"
         error = SimulationError("interrupted by the user (Ctrl-C)", _running(plan, cursor,
                                 current), float(times[_at(cursor, n)]), _at(cursor, n))
-    except _NonFinite as bad:
+    except NonFiniteFound as bad:
         status, error = "failed", bad.error
         recorder.truncate(bad.row)
         store.truncate(bad.step_row if store is not recorder else bad.row)
-    except _FmiFailure:
-        status = "failed"
-        block = plan.slots[int(cursor[0])].block
-        from cosim.fmu.log import FmiCallError
-        exc = FmiCallError(FUNCTIONS[int(cursor[2])], int(cursor[3]), block.instance.log)
-        at = int(cursor[1])
-        error = SimulationError(f"{type(exc).__name__}: {exc}", block.name, float(times[at]),
-                                at)
-        error.__cause__ = exc
-    except Exception as exc:  # a kernel raised: stop cleanly, say where
+    except Exception as exc:  # a kernel or an FMU call failed: stop cleanly, say where
         n = loop.sync()
         status = "failed"
         at = _at(cursor, n)
@@ -171,7 +169,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Result:
     if bar is not None:
         bar.close(times[min(n, n_steps)])
     wall = _time.perf_counter() - wall0
-    result = Result(plan, recorder, meter, status, error, wall, min(n, n_steps))
+    result = Recording(plan, recorder, meter, status, error, wall, min(n, n_steps))
     if loop.profile is not None:
         result.block_seconds = _time_shares(plan, loop.profile)
     return result
@@ -182,10 +180,6 @@ def _time_shares(plan, profile: np.ndarray) -> dict[str, float]:
     shares = {slot.block.name: float(profile[i]) * 1e-9 for i, slot in enumerate(plan.slots)}
     shares["(loop)"] = max(float(profile[-1]) * 1e-9 - sum(shares.values()), 0.0)
     return shares
-
-
-class _FmiFailure(Exception):
-    """The compiled loop reported a failed FMI call (details in the cursor)."""
 
 
 def _running(plan, cursor, current) -> str | None:

@@ -25,14 +25,10 @@ import numpy as np
 
 from cosim.engine.compiled.fmi_calls import FmuLowering
 from cosim.engine.compiled.native import NativeLowering
-from cosim.engine.loop import CHECK_EVERY
 from cosim.engine.passes import plan_passes
+from cosim.engine.runtime import CHECK_EVERY
+from cosim.errors import NotCompilable
 from cosim.kernel import is_kernel
-
-
-
-class NotCompilable(Exception):
-    """The plan has a block the compiled loop cannot run; the message says which."""
 
 
 def lower_slot(i: int, slot, plan):

@@ -1,0 +1,99 @@
+"""What both loops share: events, the finite check, the progress bar, the interface.
+
+A loop is an object with ``name`` (``"python"`` or ``"compiled"``),
+``compile_time`` [s] and ``run(plan, progress) -> Recording``:
+:class:`cosim.engine.loop.PythonLoop` and
+:class:`cosim.engine.compiled.CompiledLoop` are its two implementations, and
+:mod:`cosim.engine.engines` chooses between them. The helpers below are the
+parts of a run both implementations take in the same order, so that their
+results are bit-identical.
+"""
+
+from __future__ import annotations
+
+import sys
+import time as _time
+from typing import Protocol
+
+import numpy as np
+
+from cosim.engine.observers import Recorder
+from cosim.errors import NonFiniteError, NonFiniteFound
+from cosim.result import Recording
+
+#: Recorded rows between two checks for NaN/Inf (and meterings, progress updates). The
+#: compiled loop returns to Python at each check, so this also sets its chunk length.
+CHECK_EVERY = 8192
+
+
+def apply_event(plan, event) -> None:
+    """Set the parameter or the input a timed event names."""
+    slot = plan.slots[event.slot]
+    if event.parameter is not None:
+        slot.block.set_parameter(event.parameter, event.value, slot.p)
+    else:
+        plan.s[event.input_index] = event.value
+
+
+class Loop(Protocol):
+    """What :mod:`cosim.engine.engines` runs a plan with."""
+
+    name: str
+    compile_time: float
+
+    def run(self, plan, progress: bool = False) -> Recording:
+        """Run ``plan`` from start to stop; faults end the run with the recording kept."""
+
+
+class ProgressBar:
+    """A tqdm bar over simulated time with the real-time factor, on terminals only."""
+
+    def __init__(self, plan, wall0: float):
+        self.bar = None
+        if not sys.stderr.isatty():
+            return
+        from tqdm import tqdm
+        self.start, self.wall0 = plan.start, wall0
+        self.bar = tqdm(total=plan.stop - plan.start, unit="s", unit_scale=False,
+                        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim {postfix}",
+                        leave=False, file=sys.stderr, mininterval=0.25)
+
+    def show(self, t: float) -> None:
+        if self.bar is None:
+            return
+        wall = _time.perf_counter() - self.wall0
+        self.bar.n = t - self.start
+        self.bar.set_postfix_str(f"{(t - self.start) / max(wall, 1e-9):.1f}x real time",
+                                 refresh=False)
+        self.bar.refresh()
+
+    def close(self, t: float) -> None:
+        if self.bar is not None:
+            self.show(t)
+            self.bar.close()
+
+
+def check_finite(plan, recorder: Recorder, begin: int) -> None:
+    """Raise NonFiniteFound naming the first output that went NaN/Inf.
+
+    Inputs are copies of outputs (or checked constants), so the origin of a
+    non-finite value is always an output; the recording keeps only rows that
+    are finite throughout.
+    """
+    bad = recorder.first_non_finite(begin)
+    if bad is None:
+        return
+    first_row = bad[0]
+    outputs = recorder.index < plan.layout.n_outputs
+    data = recorder.data[first_row:recorder.rows]
+    rows, cols = np.nonzero(~np.isfinite(data) & outputs)
+    if rows.size:
+        row, col = first_row + int(rows[0]), int(cols[0])
+    else:  # only a recorded input shows it: name the input
+        row, col = bad
+    step = int(recorder.steps[row])
+    name = plan.record_columns[col]
+    value = recorder.data[row, col]
+    error = NonFiniteError(f"signal {name} became {value} (not finite)",
+                            name.split(".")[0], float(plan.times[step]), step)
+    raise NonFiniteFound(error, first_row, int(recorder.steps[first_row]))
