@@ -17,7 +17,6 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from cosim.files import atomic_path
 
@@ -120,9 +119,10 @@ class Recording:
         return self.status == "ok"
 
     @property
-    def df(self) -> pd.DataFrame:
-        """The recorded time series (``time`` [s] first)."""
+    def df(self):
+        """The recorded time series as a pandas DataFrame (``time`` [s] first)."""
         if self._df is None:
+            import pandas as pd  # 0.9 s to import: only when a frame is asked for
             frame = pd.DataFrame(self.data, columns=self.columns, copy=False)
             frame.insert(0, "time", self.times)
             self._df = frame

@@ -25,13 +25,14 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import UnknownBlockType, block_type
+from cosim.diagram.located import relative_to_source
 from cosim.diagram.model import Diagram
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import (
-    CosimError, DiagramError, Problem, ProblemCollector, RecordingSizeWarning, choices,
-    did_you_mean,
+    CosimError, DiagramError, FmuBuildError, FmuNotFoundError, Problem, ProblemCollector,
+    RecordingSizeWarning, choices, did_you_mean,
 )
 
 
@@ -152,6 +153,8 @@ class Plan:
     def _instantiate(self, problems: ProblemCollector) -> None:
         self.block_paths: dict[str, tuple] = {}
         self.failed: set[str] = set()
+        #: Per block (as ``blocks``): its step over the base step.
+        self.ratios: list[int] = []
         for spec in self.diagram.blocks:
             self.block_paths[spec.name] = spec.path
             step = spec.step if spec.step is not None else self.base_step
@@ -190,8 +193,8 @@ class Plan:
                 path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
                 problems.add(str(exc), self.diagram.where(path), path, _fmu_hint(exc))
                 continue
-            block.rate_ratio = int(round(step / self.base_step))
             self.blocks.append(block)
+            self.ratios.append(int(round(step / self.base_step)))
 
     def _default_step(self, cls, spec, problems: ProblemCollector) -> float:
         """A block type's own rate (a 500 Hz controller), if the base step divides it."""
@@ -206,7 +209,6 @@ class Plan:
 
     def _resolve_paths(self, cls, spec) -> dict:
         """Parameters of kind ``path``, made relative to the YAML file that wrote them."""
-        from cosim.diagram.located import relative_to_source
         params = dict(spec.parameters)
         for p in cls.parameters:
             if p.kind == "path" and isinstance(params.get(p.name), str):
@@ -249,7 +251,7 @@ class Plan:
             block = self.blocks[b]
             step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
             # A block sampling every k base steps sees the change at its next sample.
-            step = -(-step // block.rate_ratio) * block.rate_ratio
+            step = -(-step // self.ratios[b]) * self.ratios[b]
             if spec.parameter is not None:
                 names = [p.name for p in block.parameters]
                 if spec.parameter not in names:
@@ -397,7 +399,7 @@ class Plan:
                 i, block, block.output, block.update, u, x, p, y,
                 np.array([w[0] for w in wires], dtype=np.intp),
                 np.array([w[1] for w in wires], dtype=np.intp), gain,
-                bool(np.all(gain == 1.0)), np.zeros(len(wires)), block.rate_ratio,
+                bool(np.all(gain == 1.0)), np.zeros(len(wires)), self.ratios[i],
                 # Only outputs someone reads make a block wait for its inputs.
                 any(set(s.feedthrough) & live[i] for s in block.output_signals
                     if s.name in used[i])))
@@ -453,7 +455,6 @@ def _signals_touching(layout: Layout, indices: set[int], direction: str) -> list
 
 def _fmu_hint(exc: Exception) -> str | None:
     """What to do about an FMU that cannot be loaded."""
-    from cosim.fmu.build import FmuBuildError, FmuNotFoundError
     if isinstance(exc, FmuNotFoundError) or isinstance(exc, FileNotFoundError):
         return ("give a .fmu file or a source-FMU directory (modelDescription.xml and "
                 "sources/); a relative path is read from the YAML file's directory")

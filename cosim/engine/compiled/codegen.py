@@ -25,6 +25,7 @@ import numpy as np
 
 from cosim.engine.compiled.fmi_calls import FmuLowering
 from cosim.engine.compiled.native import NativeLowering
+from cosim.engine.compiled.runtime import CLOCK_GETTIME
 from cosim.engine.passes import plan_passes
 from cosim.engine.runtime import CHECK_EVERY
 from cosim.errors import NotCompilable
@@ -98,7 +99,6 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
                      f"rec{k}_i": _runs(take.in_index, take.in_cols)})
     glob: dict[str, object] = {}
     if profile:
-        from cosim.engine.compiled.runtime import CLOCK_GETTIME
         args.update({"clock": CLOCK_GETTIME, "ts": np.zeros(2, dtype=np.int64),
                      "prof": np.zeros(len(lowerings) + 1)})
     for low in lowerings:
