@@ -86,6 +86,101 @@ class RecordSpec:
     path: tuple
 
 
+@dataclass(frozen=True)
+class WeightedTerm:
+    """A name with a weight, as a group's ``weights`` and ``storage`` give them.
+
+    Attributes
+    ----------
+    name : str
+        A boundary port (``weights``) or a recorded signal (``storage``).
+    weight : float or str
+        A number, or arithmetic on ``block.parameter`` names (``controller.rho``),
+        evaluated when the audit spec is built; dimensionless.
+    path : tuple
+        YAML path of the entry.
+    """
+
+    name: str
+    weight: float | str
+    path: tuple
+
+
+@dataclass(frozen=True)
+class AuditGroup:
+    """One entry of ``audit.groups``: blocks whose boundary the group checks judge.
+
+    Attributes
+    ----------
+    name : str
+    blocks : tuple of str
+        The member blocks, as written (``block_path(k)`` locates the k-th).
+    weights : tuple of WeightedTerm
+        Boundary port -> weight of its energy in the supply.
+    storage : tuple of WeightedTerm or None
+        Signals [J] whose weighted sum is the group's storage; None when not given
+        (the audit then takes the members' declared stored energies).
+    checks : tuple of str or None
+        Names of the group check kinds, as written (``check_path(k)`` locates the
+        k-th); None when not given (the audit's default).
+    path : tuple
+        YAML path of the group.
+    """
+
+    name: str
+    blocks: tuple
+    weights: tuple
+    storage: tuple | None
+    checks: tuple | None
+    path: tuple
+
+    def block_path(self, k: int) -> tuple:
+        """YAML path of the k-th member block."""
+        return self.path + ("blocks", k)
+
+    def check_path(self, k: int) -> tuple:
+        """YAML path of the k-th check name."""
+        return self.path + ("checks", k)
+
+
+@dataclass(frozen=True)
+class ItemTolerance:
+    """``audit.tolerances.bonds.NAME`` or ``...blocks.NAME``: one bond's or block's tolerance.
+
+    ``value`` is a fraction (of the bond's net transfer, of the energy through the block).
+    """
+
+    name: str
+    value: float
+    path: tuple
+
+
+@dataclass(frozen=True)
+class AuditTolerances:
+    """``audit.tolerances``: fractions for the coupling and balance checks.
+
+    Attributes
+    ----------
+    coupling, balance : float or None
+        For every bond, every block; None when not given (the audit's default).
+    bonds, blocks : tuple of ItemTolerance
+        For one bond or block, overriding the above.
+    """
+
+    coupling: float | None = None
+    balance: float | None = None
+    bonds: tuple = ()
+    blocks: tuple = ()
+
+
+@dataclass(frozen=True)
+class AuditSection:
+    """The ``audit:`` section: groups and tolerances (empty when the section is absent)."""
+
+    groups: tuple = ()
+    tolerances: AuditTolerances = AuditTolerances()
+
+
 @dataclass
 class Diagram:
     """A loaded, structurally valid diagram.
@@ -166,8 +261,45 @@ class Diagram:
                               ("record", "signals"))
         return RecordSpec(None if r == "all" else tuple(r), 1, ("record",))
 
+    @property
+    def audit(self) -> AuditSection:
+        """The ``audit:`` section, typed; its meaning (blocks, ports and check kinds that
+        exist, weights that evaluate) is checked when the audit spec is built."""
+        section = self.doc.data.get("audit") or {}
+        return AuditSection(tuple(_audit_group(name, g, ("audit", "groups", name))
+                                  for name, g in (section.get("groups") or {}).items()),
+                            _tolerances(section.get("tolerances") or {},
+                                        ("audit", "tolerances")))
+
     # ----------------------------------------------------------------- identity
     def digest(self) -> str:
         """sha256 of the resolved diagram (after includes and overrides)."""
         blob = json.dumps(self.doc.data, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()
+
+
+def _audit_group(name: str, group: dict, path: tuple) -> AuditGroup:
+    """The typed view of one ``audit.groups`` entry found at ``path``."""
+    weights = tuple(WeightedTerm(port, weight, path + ("weights", port))
+                    for port, weight in (group.get("weights") or {}).items())
+    storage = None
+    if group.get("storage") is not None:
+        storage = tuple(
+            WeightedTerm(item["signal"], item.get("weight", 1.0), path + ("storage", k))
+            if isinstance(item, dict) else WeightedTerm(item, 1.0, path + ("storage", k))
+            for k, item in enumerate(group["storage"]))
+    checks = tuple(group["checks"]) if group.get("checks") is not None else None
+    return AuditGroup(name, tuple(group.get("blocks") or ()), weights, storage, checks, path)
+
+
+def _tolerances(section: dict, path: tuple) -> AuditTolerances:
+    """The typed view of ``audit.tolerances`` found at ``path``."""
+    def optional(key):
+        return float(section[key]) if section.get(key) is not None else None
+
+    def items(key):
+        return tuple(ItemTolerance(name, float(value), path + (key, name))
+                     for name, value in (section.get(key) or {}).items())
+
+    return AuditTolerances(optional("coupling"), optional("balance"), items("bonds"),
+                           items("blocks"))
