@@ -28,21 +28,20 @@ one-port block, otherwise the meter.
   port is its own balance, which would make the check circular) - change of
   storage - dissipation = balance residual, checked against tolerance x the
   energy that went through (at least the largest |stored energy|);
-* groups: the weighted supply delivered through the boundary ports against minus
-  the initial storage at every sample (energetic passivity (3); controller
-  passivity (4)/(64) for a group holding the controller alone), with margin,
-  time of the minimum and every interval of violation. The sampled supply is
-  reported beside it.
+* groups: the weighted supply delivered through the boundary ports and the
+  weighted storage at every sample, judged by each of the group's checks, kinds
+  registered in :mod:`cosim.energy.checks` (``passivity``, the default: the supply
+  against minus the initial storage, energetic passivity (3), or controller
+  passivity (4)/(64) for a group holding the controller alone). The
+  sampled supply is reported beside it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cosim.energy.spec import AuditSpec
-
-#: A passivity check fails when supply + storage goes below -TOLERANCE x (energy scale).
-TOLERANCE = 1e-9
+from cosim.energy.checks import GROUP_CHECKS, GroupSeries
+from cosim.energy.spec import AuditSpec, GroupSpec
 
 
 def port_energy_series(times: np.ndarray, column, port) -> np.ndarray:
@@ -56,15 +55,6 @@ def port_energy_series(times: np.ndarray, column, port) -> np.ndarray:
 
 def _from_start(values: np.ndarray) -> np.ndarray:
     return values - values[0]
-
-
-def _intervals(times: np.ndarray, bad: np.ndarray) -> list:
-    """[[t_begin, t_end], ...] of the runs where ``bad`` holds."""
-    if not bad.any():
-        return []
-    edges = np.diff(np.concatenate([[0], bad.astype(int), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    return [[float(times[a]), float(times[b])] for a, b in zip(starts, ends)]
 
 
 def _fraction(value: float, scale: float) -> float:
@@ -199,31 +189,35 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
     return out
 
 
+def _group_series(ports: _Ports, group: GroupSpec) -> GroupSeries:
+    """The weighted supply, sampled supply, storage and throughput of a group."""
+    supply = np.zeros_like(ports.times)
+    sampled = np.zeros_like(ports.times)
+    through = 0.0
+    for name in group.boundary:
+        weight = group.weights.get(name, 1.0)
+        supply = supply + weight * ports.delivered(name)
+        sampled = sampled + weight * ports.sampled[name]
+        through += abs(weight) * ports.through[name]
+    storage = np.zeros_like(ports.times)
+    for column, weight in group.storage:
+        storage = storage + weight * ports.column(column)
+    return GroupSeries(ports.times, supply, sampled, storage, through)
+
+
 def _group_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
-    times, out = ports.times, {}
+    out = {}
     for group in spec.groups:
-        supply = np.zeros_like(times)
-        sampled = np.zeros_like(times)
-        for name in group.boundary:
-            weight = group.weights.get(name, 1.0)
-            supply = supply + weight * ports.delivered(name)
-            sampled = sampled + weight * ports.sampled[name]
-        storage0 = float(sum(weight * ports.column(c)[0] for c, weight in group.storage))
-        series[f"group:{group.name}"] = supply
-        series[f"group_sampled:{group.name}"] = sampled
-        margin_series = supply + storage0
-        scale = max(abs(storage0), float(np.max(np.abs(supply))), 1e-300)
-        checks = {}
-        for check in group.checks:
-            bad = margin_series < -TOLERANCE * scale
-            k = int(np.argmin(margin_series))
-            checks[check] = {"passed": not bool(bad.any()), "margin_J": float(margin_series[k]),
-                             "t_min_s": float(times[k]), "violations": _intervals(times, bad),
-                             "sampled_margin_J": float(np.min(sampled + storage0))}
+        flows = _group_series(ports, group)
+        series[f"group:{group.name}"] = flows.supply
+        series[f"group_sampled:{group.name}"] = flows.sampled_supply
         out[group.name] = {"blocks": group.blocks, "boundary": group.boundary,
-                           "weights": group.weights, "initial_storage_J": storage0,
-                           "final_supply_J": float(supply[-1]),
-                           "sampled_final_supply_J": float(sampled[-1]), "checks": checks}
+                           "weights": group.weights,
+                           "initial_storage_J": flows.initial_storage,
+                           "final_supply_J": float(flows.supply[-1]),
+                           "sampled_final_supply_J": float(flows.sampled_supply[-1]),
+                           "checks": {name: GROUP_CHECKS[name](flows)
+                                      for name in group.checks}}
     return out
 
 
@@ -243,7 +237,7 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
     dict
         The content of ``audit.json`` (see the module docstring), plus
         ``"series"``: per-port, per-bond and per-group time series for the report.
-        ``summary.passed`` covers the passivity checks; ``summary.warnings`` lists
+        ``summary.passed`` covers the group checks; ``summary.warnings`` lists
         the coupling and balance checks that failed, and ``summary.strict_passed``
         requires those too.
     """

@@ -1,0 +1,154 @@
+"""Group check kinds: what a name in ``audit.groups.<group>.checks`` computes.
+
+A check kind is a function of a group's series (:class:`GroupSeries`),
+registered under the name a diagram uses::
+
+    @register_check("passivity")
+    def passivity(series: GroupSeries) -> dict:
+        ...
+
+Registering is all it takes: :func:`cosim.energy.spec.build_spec` accepts the
+name (an unknown one is a located error with a did-you-mean over the registered
+names), and :func:`cosim.energy.audit.audit` calls the function for every group
+that names it. What it returns is ``audit.json``'s
+``groups.<group>.checks.<name>``; it holds at least the keys of
+:data:`RESULT_KEYS`, which the summary, the report and the sweep rows read.
+
+The kind registered here is ``passivity`` (the default): the group never gives
+back more than it held at the start, S(t) >= -H(0) at every sample.
+
+S is the weighted supply delivered into the group through its boundary ports
+and H its weighted storage, both in J.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from cosim.errors import choices, did_you_mean
+
+#: Keys every check's result has: ``passed`` (bool), ``margin_J`` (how far the group
+#: is from failing [J], negative when it failed) and ``violations`` ([[t0, t1], ...] [s],
+#: the runs of samples where it failed).
+RESULT_KEYS = frozenset({"passed", "margin_J", "violations"})
+
+#: The checks of a group whose ``checks`` are not given.
+DEFAULT_CHECKS = ("passivity",)
+
+#: A passivity check fails when S + H(0) goes below -PASSIVITY_TOLERANCE x (energy
+#: scale): round-off only.
+PASSIVITY_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class GroupSeries:
+    """What a group check reads: the group's energy flows at every sample.
+
+    Attributes
+    ----------
+    times : ndarray
+        Sample times [s].
+    supply : ndarray
+        Weighted energy delivered into the group through its boundary ports since
+        the start, as the neighbours delivered it [J].
+    sampled_supply : ndarray
+        The same, as the group's own ports metered it [J].
+    storage : ndarray
+        Weighted storage of the group, H(t) [J].
+    through : float
+        Weighted energy through the boundary ports, sum of |weight| x integral
+        of |power| [J].
+    """
+
+    times: np.ndarray
+    supply: np.ndarray
+    sampled_supply: np.ndarray
+    storage: np.ndarray
+    through: float
+
+    @property
+    def initial_storage(self) -> float:
+        """H(0) [J]."""
+        return float(self.storage[0])
+
+
+@dataclass(frozen=True)
+class GroupCheck:
+    """A registered check kind: its name and the function that judges a group."""
+
+    name: str
+    judge: Callable[[GroupSeries], dict]
+
+    def __call__(self, series: GroupSeries) -> dict:
+        """The check's result for one group (the keys of :data:`RESULT_KEYS` and more).
+
+        Raises
+        ------
+        TypeError
+            If the kind's function left out a key of :data:`RESULT_KEYS`.
+        """
+        result = self.judge(series)
+        missing = RESULT_KEYS - set(result)
+        if missing:
+            raise TypeError(f"group check '{self.name}' returned no {sorted(missing)}")
+        return result
+
+
+#: Registered check kinds by name.
+GROUP_CHECKS: dict[str, GroupCheck] = {}
+
+
+def register_check(name: str) -> Callable:
+    """Decorator: register ``judge(series: GroupSeries) -> dict`` as the check ``name``.
+
+    Raises
+    ------
+    ValueError
+        If another function is registered under ``name`` already.
+    """
+    def register(judge: Callable[[GroupSeries], dict]) -> Callable[[GroupSeries], dict]:
+        if name in GROUP_CHECKS and GROUP_CHECKS[name].judge is not judge:
+            raise ValueError(f"group check '{name}' is registered twice")
+        GROUP_CHECKS[name] = GroupCheck(name, judge)
+        return judge
+    return register
+
+
+def unknown_check_hint(name: str) -> str:
+    """A did-you-mean for an unregistered check name, else the registered names."""
+    return did_you_mean(name, GROUP_CHECKS) or f"registered checks: {choices(GROUP_CHECKS)}"
+
+
+def intervals(times: np.ndarray, bad: np.ndarray) -> list:
+    """[[t_begin, t_end], ...] [s] of the runs of samples where ``bad`` holds."""
+    if not bad.any():
+        return []
+    edges = np.diff(np.concatenate([[0], bad.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [[float(times[a]), float(times[b])] for a, b in zip(starts, ends)]
+
+
+@register_check("passivity")
+def passivity(series: GroupSeries) -> dict:
+    """Energetic passivity at the boundary: S(t) + H(0) >= 0 at every sample.
+
+    Returns
+    -------
+    dict
+        ``passed``; ``margin_J``, the minimum over time of S + H(0) [J], and
+        ``t_min_s`` [s], when it happened; ``violations``, every interval where
+        it was below -PASSIVITY_TOLERANCE x max(|H(0)|, max |S|); and
+        ``sampled_margin_J``, the same minimum on the group's own sampled ports [J].
+    """
+    storage0 = series.initial_storage
+    margin = series.supply + storage0
+    scale = max(abs(storage0), float(np.max(np.abs(series.supply))), 1e-300)
+    bad = margin < -PASSIVITY_TOLERANCE * scale
+    k = int(np.argmin(margin))
+    return {"passed": not bool(bad.any()), "margin_J": float(margin[k]),
+            "t_min_s": float(series.times[k]), "violations": intervals(series.times, bad),
+            "sampled_margin_J": float(np.min(series.sampled_supply + storage0))}
+
