@@ -151,7 +151,9 @@ GROUP = {
             {"type": "object", "additionalProperties": False, "required": ["signal"],
              "properties": {"signal": {"type": "string"},
                             "weight": {"type": ["number", "string"]}}}]}},
-        "checks": {"type": "array", "items": {"enum": ["passivity"]}},
+        # Names of group check kinds: which exist is the audit's to say (a registry in
+        # cosim.energy.checks, above this package), so build_spec checks them.
+        "checks": {"type": "array", "items": {"type": "string"}},
         "description": {"type": "string"},
     },
 }

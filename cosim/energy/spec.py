@@ -1,7 +1,9 @@
 """What the audit needs to know about a run, by column name: ports, bonds, blocks, groups.
 
-The spec is built from the plan and written into ``run.json``, so that
-``cosim audit DIR`` recomputes everything from the recorded files alone.
+The spec is built from the plan (its layout, ports, columns and block parameters)
+and the diagram's typed ``audit`` section (:class:`cosim.diagram.model.AuditSection`),
+and written into ``run.json``, so that ``cosim audit DIR`` recomputes everything
+from the recorded files alone.
 """
 
 from __future__ import annotations
@@ -10,7 +12,9 @@ import ast
 import operator
 from dataclasses import asdict, dataclass, field
 
-from cosim.errors import DiagramError, Problem, choices, did_you_mean
+from cosim.diagram.model import AuditGroup, AuditSection
+from cosim.energy.checks import DEFAULT_CHECKS, GROUP_CHECKS, unknown_check_hint
+from cosim.errors import DiagramError, Problem, RunFilesError, choices, did_you_mean
 
 
 #: Default tolerance of the coupling and balance checks: a fraction of the energy scale.
@@ -76,7 +80,7 @@ class BlockSpec:
 
 @dataclass
 class GroupSpec:
-    """A set of blocks checked for passivity at their boundary.
+    """A set of blocks whose boundary the group checks judge.
 
     Attributes
     ----------
@@ -85,7 +89,7 @@ class GroupSpec:
     storage : list of [column, weight]
         Weighted columns whose values at the start make the initial storage [J].
     checks : list
-        Names of the checks ("passivity").
+        Names of registered check kinds (:data:`cosim.energy.checks.GROUP_CHECKS`).
     """
 
     name: str
@@ -93,7 +97,7 @@ class GroupSpec:
     boundary: list
     weights: dict
     storage: list
-    checks: list = field(default_factory=lambda: ["passivity"])
+    checks: list = field(default_factory=lambda: list(DEFAULT_CHECKS))
 
 
 @dataclass
@@ -109,6 +113,19 @@ class AuditSpec:
 
     @classmethod
     def from_dict(cls, data: dict) -> "AuditSpec":
+        """The spec recorded in ``run.json``.
+
+        Raises
+        ------
+        RunFilesError
+            If a group names a check kind not registered in this process.
+        """
+        for group in data["groups"]:
+            for name in group.get("checks", ()):
+                if name not in GROUP_CHECKS:
+                    raise RunFilesError(f"run.json: group '{group['name']}' has the check "
+                                        f"'{name}', which no registered check kind computes "
+                                        f"({unknown_check_hint(name)})")
         return cls([PortSpec(**p) for p in data["ports"]], [BondSpec(**b) for b in data["bonds"]],
                    [BlockSpec(**b) for b in data["blocks"]],
                    [GroupSpec(**g) for g in data["groups"]], float(data["base_step"]))
@@ -162,9 +179,9 @@ def build_spec(plan) -> AuditSpec:
     Raises
     ------
     DiagramError
-        For a group naming an unknown block, port or column, a bad weight, a
-        tolerance for an unknown bond or block, or a block declared a passive
-        one-port that is not one.
+        For a group naming an unknown block, port, column or check kind, a bad
+        weight, a tolerance for an unknown bond or block, or a block declared a
+        passive one-port that is not one.
     """
     layout = plan.layout
     names = layout.names
@@ -197,36 +214,39 @@ def build_spec(plan) -> AuditSpec:
                               [columns[i] for i in mp.held], [columns[i] for i in mp.moving],
                               exact, mp.output_held, view))
     bonds = [BondSpec(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
-    _tolerances(plan, bonds, blocks, problems)
-    groups = _groups(plan, ports, bonds, blocks, set(columns), problems)
+    section: AuditSection = plan.diagram.audit
+    _tolerances(plan, section, bonds, blocks, problems)
+    groups = [_group(plan, group, ports, bonds, blocks, set(columns), problems)
+              for group in section.groups]
     if problems:
         raise DiagramError(problems)
     return AuditSpec(ports, bonds, blocks, groups, plan.base_step)
 
 
-def _tolerances(plan, bonds, blocks, problems) -> None:
+def _tolerances(plan, section: AuditSection, bonds, blocks, problems) -> None:
     """Apply ``audit.tolerances``: ``coupling`` and ``balance`` for the whole diagram,
     ``bonds: {name: tol}`` and ``blocks: {name: tol}`` for one bond or block."""
-    spec = plan.diagram.doc.data.get("audit", {}).get("tolerances", {}) or {}
-    for key, items in (("coupling", bonds), ("balance", blocks)):
-        if key in spec:
+    given = section.tolerances
+    for value, items in ((given.coupling, bonds), (given.balance, blocks)):
+        if value is not None:
             for item in items:
-                item.tolerance = float(spec[key])
-    for key, items in (("bonds", bonds), ("blocks", blocks)):
+                item.tolerance = value
+    for key, entries, items in (("bonds", given.bonds, bonds), ("blocks", given.blocks, blocks)):
         known = {item.name: item for item in items}
-        for name, value in (spec.get(key) or {}).items():
-            path = ("audit", "tolerances", key, name)
-            if name not in known:
+        for entry in entries:
+            if entry.name not in known:
                 problems.append(Problem(f"audit.tolerances.{key} names unknown "
-                                        f"{key[:-1]} '{name}'", plan.diagram.where(path), path,
-                                        did_you_mean(name, known)
+                                        f"{key[:-1]} '{entry.name}'",
+                                        plan.diagram.where(entry.path), entry.path,
+                                        did_you_mean(entry.name, known)
                                         or f"known: {choices(known)}"))
                 continue
-            known[name].tolerance = float(value)
+            known[entry.name].tolerance = entry.value
 
 
-def _groups(plan, ports, bonds, blocks, columns, problems) -> list:
-    spec = plan.diagram.doc.data.get("audit", {}).get("groups", {}) or {}
+def _group(plan, group: AuditGroup, ports, bonds, blocks, columns, problems) -> GroupSpec:
+    """The spec of one ``audit.groups`` entry: its boundary ports, evaluated weights,
+    storage columns and check kinds, with a located problem for each wrong name."""
     parameters = {f"{b.name}.{k}": v for b in plan.blocks for k, v in b.params.items()
                   if isinstance(v, (int, float)) and not isinstance(v, bool)}
     partner = {}
@@ -235,50 +255,46 @@ def _groups(plan, ports, bonds, blocks, columns, problems) -> list:
         partner[a], partner[c] = c, a
     owner = {p.name: p.block for p in ports}
     block_names = [b.name for b in blocks]
-    out = []
-    for name, g in spec.items():
-        path = ("audit", "groups", name)
-        members = list(g.get("blocks", []))
-        for k, member in enumerate(members):
-            if member not in block_names:
-                problems.append(Problem(f"group '{name}' names unknown block '{member}'",
-                                        plan.diagram.where(path + ("blocks", k)),
-                                        path + ("blocks", k), did_you_mean(member, block_names)))
-        inside = set(members)
-        boundary = [p.name for p in ports if p.block in inside
-                    and owner.get(partner.get(p.name), None) not in inside]
-        weights = {}
-        for port, text in (g.get("weights") or {}).items():
-            where = path + ("weights", port)
-            if port not in boundary:
-                problems.append(Problem(f"'{port}' is not a boundary port of group '{name}'",
-                                        plan.diagram.where(where), where,
-                                        did_you_mean(port, boundary)
-                                        or f"boundary ports: {choices(boundary)}"))
-                continue
-            try:
-                weights[port] = evaluate_weight(text, parameters)
-            except ValueError as exc:
-                problems.append(Problem(str(exc), plan.diagram.where(where), where))
-        given = g.get("storage")
-        if given is None:
-            given = [b.stored for b in blocks if b.name in inside and b.stored]
-        storage = []
-        for k, item in enumerate(given):
-            where = path + ("storage", k)
-            col = item["signal"] if isinstance(item, dict) else item
-            if col not in columns:
-                problems.append(Problem(f"group '{name}': no recorded signal '{col}'",
-                                        plan.diagram.where(where), where,
-                                        did_you_mean(col, columns)))
-                continue
-            try:
-                weight = evaluate_weight(item.get("weight", 1.0), parameters) \
-                    if isinstance(item, dict) else 1.0
-            except ValueError as exc:
-                problems.append(Problem(str(exc), plan.diagram.where(where), where))
-                continue
-            storage.append([col, weight])
-        out.append(GroupSpec(name, members, boundary, weights, storage,
-                             list(g.get("checks", ["passivity"]))))
-    return out
+    name, where = group.name, plan.diagram.where
+    for k, member in enumerate(group.blocks):
+        if member not in block_names:
+            problems.append(Problem(f"group '{name}' names unknown block '{member}'",
+                                    where(group.block_path(k)), group.block_path(k),
+                                    did_you_mean(member, block_names)))
+    inside = set(group.blocks)
+    boundary = [p.name for p in ports if p.block in inside
+                and owner.get(partner.get(p.name), None) not in inside]
+    weights = {}
+    for term in group.weights:
+        if term.name not in boundary:
+            problems.append(Problem(f"'{term.name}' is not a boundary port of group '{name}'",
+                                    where(term.path), term.path,
+                                    did_you_mean(term.name, boundary)
+                                    or f"boundary ports: {choices(boundary)}"))
+            continue
+        try:
+            weights[term.name] = evaluate_weight(term.weight, parameters)
+        except ValueError as exc:
+            problems.append(Problem(str(exc), where(term.path), term.path))
+    terms = group.storage
+    if terms is None:   # the members' declared stored energies, weight 1
+        terms = [(b.stored, 1.0, group.path) for b in blocks if b.name in inside and b.stored]
+    else:
+        terms = [(term.name, term.weight, term.path) for term in terms]
+    storage = []
+    for column, weight, path in terms:
+        if column not in columns:
+            problems.append(Problem(f"group '{name}': no recorded signal '{column}'",
+                                    where(path), path, did_you_mean(column, columns)))
+            continue
+        try:
+            storage.append([column, evaluate_weight(weight, parameters)])
+        except ValueError as exc:
+            problems.append(Problem(str(exc), where(path), path))
+    checks = list(group.checks) if group.checks is not None else list(DEFAULT_CHECKS)
+    for k, check in enumerate(checks):
+        if check not in GROUP_CHECKS:
+            problems.append(Problem(f"group '{name}' names unknown check '{check}'",
+                                    where(group.check_path(k)), group.check_path(k),
+                                    unknown_check_hint(check)))
+    return GroupSpec(name, list(group.blocks), boundary, weights, storage, checks)
