@@ -32,7 +32,7 @@ one-port block, otherwise the meter.
   weighted storage at every sample, judged by each of the group's checks, kinds
   registered in :mod:`cosim.energy.checks` (``passivity``, the default: the supply
   against minus the initial storage, energetic passivity (3), or controller
-  passivity (4)/(64) for a group holding the controller alone). The
+  passivity (4)/(64) for a group holding the controller alone; ``lossless``). The
   sampled supply is reported beside it.
 """
 

@@ -14,8 +14,12 @@ that names it. What it returns is ``audit.json``'s
 ``groups.<group>.checks.<name>``; it holds at least the keys of
 :data:`RESULT_KEYS`, which the summary, the report and the sweep rows read.
 
-The kind registered here is ``passivity`` (the default): the group never gives
-back more than it held at the start, S(t) >= -H(0) at every sample.
+Two kinds are registered here:
+
+* ``passivity`` (the default): the group never gives back more than it held
+  at the start, S(t) >= -H(0) at every sample;
+* ``lossless``: the group gives back all it took, S(t) = H(t) - H(0) at every
+  sample, within :data:`LOSSLESS_TOLERANCE` of its energy scale.
 
 S is the weighted supply delivered into the group through its boundary ports
 and H its weighted storage, both in J.
@@ -30,10 +34,11 @@ import numpy as np
 
 from cosim.errors import choices, did_you_mean
 
-#: Keys every check's result has: ``passed`` (bool), ``margin_J`` (how far the group
-#: is from failing [J], negative when it failed) and ``violations`` ([[t0, t1], ...] [s],
-#: the runs of samples where it failed).
-RESULT_KEYS = frozenset({"passed", "margin_J", "violations"})
+#: Keys every check's result has: ``passed`` (bool); ``margin_J``, the smallest over
+#: time of how far the group is from failing [J] (negative, beyond round-off, when it
+#: failed) and ``t_min_s``, when [s]; ``violations``, the runs of samples where it
+#: failed, [[t0, t1], ...] [s].
+RESULT_KEYS = frozenset({"passed", "margin_J", "t_min_s", "violations"})
 
 #: The checks of a group whose ``checks`` are not given.
 DEFAULT_CHECKS = ("passivity",)
@@ -41,6 +46,11 @@ DEFAULT_CHECKS = ("passivity",)
 #: A passivity check fails when S + H(0) goes below -PASSIVITY_TOLERANCE x (energy
 #: scale): round-off only.
 PASSIVITY_TOLERANCE = 1e-9
+
+#: A lossless check fails when |S - (H - H(0))| exceeds LOSSLESS_TOLERANCE x (energy
+#: scale): the sampled coupling of the group's bonds creates or destroys energy at
+#: first order in the step, as the coupling and balance checks allow (1 %).
+LOSSLESS_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -152,3 +162,36 @@ def passivity(series: GroupSeries) -> dict:
             "t_min_s": float(series.times[k]), "violations": intervals(series.times, bad),
             "sampled_margin_J": float(np.min(series.sampled_supply + storage0))}
 
+
+@register_check("lossless")
+def lossless(series: GroupSeries) -> dict:
+    """Energy conserved: what entered the group is stored, S(t) = H(t) - H(0).
+
+    The residual S - (H - H(0)) is the energy the group dissipated (> 0) or
+    created (< 0); the check passes while its magnitude stays within
+    LOSSLESS_TOLERANCE x the energy scale, the largest of the energy through the
+    boundary, max |S| and max |H|.
+
+    Returns
+    -------
+    dict
+        ``passed``; ``margin_J``, the smallest allowance left over time,
+        tolerance x scale - |residual| [J], and ``t_min_s`` [s], when it happened;
+        ``residual_J``, the residual then [J], and ``fraction``, that residual over
+        the scale; ``violations``, every interval where the allowance was exceeded;
+        ``sampled_margin_J``, the same margin on the group's own sampled ports [J];
+        and ``tolerance``.
+    """
+    stored = series.storage - series.initial_storage
+    residual = series.supply - stored
+    scale = max(series.through, float(np.max(np.abs(series.supply))),
+                float(np.max(np.abs(series.storage))), 1e-300)
+    allowed = LOSSLESS_TOLERANCE * scale
+    bad = np.abs(residual) > allowed
+    k = int(np.argmax(np.abs(residual)))
+    sampled = float(np.max(np.abs(series.sampled_supply - stored)))
+    return {"passed": not bool(bad.any()), "margin_J": allowed - abs(float(residual[k])),
+            "t_min_s": float(series.times[k]), "residual_J": float(residual[k]),
+            "fraction": float(residual[k]) / scale,
+            "violations": intervals(series.times, bad), "sampled_margin_J": allowed - sampled,
+            "tolerance": LOSSLESS_TOLERANCE}
