@@ -20,23 +20,45 @@ from cosim.block import Block, BlockConfigError
 from cosim.errors import FmuError, choices, did_you_mean
 from cosim.fmu.build import resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
-from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange, pointer, vr_array
-from cosim.fmu.fmi3 import SUPPORTED_TYPES, Fmi3CoSimulation
+from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange
+from cosim.fmu.fmi3 import Fmi3CoSimulation
+from cosim.fmu.instance import VALUE_KINDS, pointer, vr_array
 from cosim.ports import Parameter, PowerPort, Signal
 
-_ORDER = {"Real": 0, "Integer": 1, "Boolean": 2}
+_ORDER = {kind: i for i, kind in enumerate(VALUE_KINDS)}
 
 
 @dataclass
-class _Channel:
-    """Values of one FMI type moving in one direction, bound to plan memory."""
+class Channel:
+    """Values of one kind moving in one direction between the plan and the FMU.
+
+    Attributes
+    ----------
+    kind : str
+        ``"Real"``, ``"Integer"`` or ``"Boolean"``.
+    vrs : ctypes array of unsigned int
+        Their value references.
+    n : int
+        How many values.
+    start : int
+        Offset of the first value in the block's input or output view.
+    names : frozenset of str
+        The signals the values belong to.
+    elements : tuple of str
+        The signal of each value, in order.
+    buffer : ndarray or None
+        The typed buffer Integer and Boolean values go through (None for Real
+        values, which the FMU reads or writes in plan memory).
+    ptr : ctypes pointer
+        What the FMI function reads or writes: the plan's memory or ``buffer``.
+    """
 
     kind: str
     vrs: object
     n: int
-    start: int  # offset of the first value in the block's u or y view
+    start: int
     names: frozenset = frozenset()
-    elements: tuple = ()  # the signal each value belongs to
+    elements: tuple = ()
     buffer: np.ndarray | None = None
     ptr: object = None
 
@@ -209,10 +231,11 @@ class FmuBlock(Block):
     def _check_types(self) -> None:
         if not self.iface.fmi_version.startswith("3"):
             return
+        exchanged = Fmi3CoSimulation.EXCHANGED_TYPES
         for v in self.iface.inputs + self.iface.outputs + self.iface.parameters:
-            if v.fmi_type not in SUPPORTED_TYPES:
+            if v.fmi_type not in exchanged:
                 raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI 3 type "
-                               f"{v.fmi_type}; cosim exchanges {', '.join(SUPPORTED_TYPES)}")
+                               f"{v.fmi_type}; cosim exchanges {', '.join(exchanged)}")
 
     def declared_power_ports(self) -> tuple[PowerPort, ...]:
         sizes = {s.name: s.size for s in self.input_signals + self.output_signals}
@@ -276,12 +299,12 @@ class FmuBlock(Block):
         return self._y
 
     @property
-    def input_channels(self) -> list[_Channel]:
+    def input_channels(self) -> list[Channel]:
         """Values written into the FMU, one channel per FMI type, in call order."""
         return [ch for _, ch in self._writes]
 
     @property
-    def output_channels(self) -> list[_Channel]:
+    def output_channels(self) -> list[Channel]:
         """Values read from the FMU (Integer and Boolean ones only if used)."""
         return [ch for _, ch in self._reads]
 
@@ -297,18 +320,19 @@ class FmuBlock(Block):
 
     @property
     def model_exchange(self) -> bool:
+        """Whether cosim integrates the FMU (its states are plan states)."""
         return self.fmi_type == "ModelExchange"
 
-    def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
+    def _channels(self, variables, view: np.ndarray) -> list[Channel]:
         inst = self.instance
         channels, offset = [], 0
-        for kind in ("Real", "Integer", "Boolean"):
+        for kind in VALUE_KINDS:
             vs = [v for v in variables if v.kind == kind]
             if not vs:
                 continue
-            ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
-                          names=frozenset(self.element_of[v.name][0] for v in vs),
-                          elements=tuple(self.element_of[v.name][0] for v in vs))
+            ch = Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
+                         names=frozenset(self.element_of[v.name][0] for v in vs),
+                         elements=tuple(self.element_of[v.name][0] for v in vs))
             if kind == "Real":
                 ch.ptr = pointer(view[offset:offset + len(vs)])
             else:
@@ -364,7 +388,7 @@ class FmuBlock(Block):
         if self._inputs_change:
             self._set_inputs()
         if self._model_exchange:
-            self.instance.integrate(t, h, x, self._x_ptr)
+            self.instance.integrate(t, h, x)
         else:
             self.instance.do_step(t, h)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 
-from cosim.errors import FMI_STATUS_NAMES, FmiCallError  # noqa: F401 (FmiCallError: its old home)
+from cosim.errors import FMI_STATUS_NAMES
 
 
 class FmuLog:

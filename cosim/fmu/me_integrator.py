@@ -29,8 +29,9 @@ Every function returns ``(code, status)``: ``(-1, 0)`` when every call
 succeeded, else the index in ``FUNCTIONS`` of the function that failed (or
 ``len(FUNCTIONS)`` for "terminateSimulation", ``len(FUNCTIONS) + 1`` for an
 adaptive step that fell below the smallest allowed, ``len(FUNCTIONS) + 2`` for a
-non-finite error estimate) and its status. An FMU with neither states nor event
-indicators takes its time events at the end of the communication step.
+non-finite error estimate; ``FAILURES`` names every code) and its status. An FMU
+with neither states nor event indicators takes its time events at the end of the
+communication step.
 ``stats`` counts accepted steps, events and rejected steps.
 """
 
@@ -65,6 +66,8 @@ EXTRA_CODES = ("fmi2NewDiscreteStates (terminateSimulation)",
                "adaptive step below 1e-14 max(1, |t|) s (the model is too stiff for the "
                "tolerance)",
                "the adaptive step's error estimate is not finite (NaN or Inf derivatives)")
+#: What failed, by the code the integrator returns.
+FAILURES = tuple(name for name, _ in FUNCTIONS) + EXTRA_CODES
 
 #: Solver names (YAML ``solver:``) and their ``method`` numbers.
 SOLVERS = {"rk4": 0, "rk45": 1}
@@ -114,21 +117,21 @@ class MeWork:
         self.substeps, self.method = int(substeps), int(method)
         self.rtol, self.atol = float(rtol), float(atol)
 
-    def arguments(self) -> tuple:
-        """The work arrays and settings in the order :func:`me_integrate` takes them."""
-        return tuple(getattr(self, n) for n in WORK + SETTINGS)
+    def arguments(self) -> dict:
+        """The work arrays and settings by name (:data:`WORK`, then :data:`SETTINGS`), in
+        the order :func:`me_integrate` takes them after ``f, c, t, h, x``."""
+        return {name: getattr(self, name) for name in WORK + SETTINGS}
 
 
 def me_failure(code: int) -> str:
     """The name of what failed, for a ``code`` returned by :func:`me_integrate`."""
-    names = tuple(name for name, _ in FUNCTIONS) + EXTRA_CODES
-    return names[code]
+    return FAILURES[code]
 
 
-def me_functions(dll) -> tuple:
-    """The FMI functions of a loaded FMI 2 library as the tuple ``f``."""
-    return tuple(proto(ctypes.cast(getattr(dll, name), ctypes.c_void_p).value)
-                 for name, proto in FUNCTIONS)
+def me_functions(function_address) -> tuple:
+    """The tuple ``f`` of FMI functions, from ``function_address(name) -> int`` that finds
+    them in a loaded FMI 2 library."""
+    return tuple(proto(function_address(name)) for name, proto in FUNCTIONS)
 
 
 @njit(cache=True)

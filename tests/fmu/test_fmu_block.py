@@ -146,9 +146,9 @@ def test_a_percent_sign_in_what_the_fmu_logs_stays_a_character(msd_path):
 
     from fmpy import extract
 
+    from cosim.errors import FmiCallError
     from cosim.fmu.description import read_interface
     from cosim.fmu.fmi2 import Fmi2CoSimulation
-    from cosim.fmu.log import FmiCallError
 
     path = resolve_fmu(msd_path)
     iface = dataclasses.replace(read_interface(path), guid="{%s%s%s%n-not-the-guid}")

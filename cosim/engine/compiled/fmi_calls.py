@@ -8,59 +8,45 @@ baked into the cached machine code. Pointer parameters are declared as
 ``size_t`` so the loop passes plain addresses (``array.ctypes.data``); on
 every platform numba supports, a pointer and a ``size_t`` are passed alike.
 
+Everything that depends on the FMU's kind comes from the class that runs it
+(:mod:`cosim.fmu.instance`): function names and prototypes, how values are
+passed, and whether the FMU steps itself (its ``DoStep``) or cosim's
+integrator advances it (model exchange, :mod:`cosim.fmu.me_integrator`).
+The lowering uses only the instance's public handles.
+
 Every status is checked as the Python loop checks it (Discard, Error and
 Fatal stop the run); the loop then returns and the Python side raises the
-same :class:`~cosim.fmu.log.FmiCallError`, located at the same block, time
+same :class:`~cosim.errors.FmiCallError`, located at the same block, time
 and step.
 """
 
 from __future__ import annotations
 
-import ctypes
-from ctypes import CFUNCTYPE, c_bool, c_double, c_int, c_size_t
-
 import numpy as np
 
-from cosim.fmu.me_integrator import EXTRA_CODES as ME_EXTRA_CODES
-from cosim.fmu.me_integrator import FUNCTIONS as ME_FUNCTIONS
-from cosim.fmu.me_integrator import SETTINGS as ME_SETTINGS
-from cosim.fmu.me_integrator import WORK as ME_WORK
 from cosim.engine.views import offset_in
-
-#: fmi2{Get,Set}{Real,Integer,Boolean}(c, vr*, n, values*)
-FMI2_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t)
-#: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint)
-FMI2_DO_STEP = CFUNCTYPE(c_int, c_size_t, c_double, c_double, c_int)
-#: fmi3{Get,Set}{Float64,Int32,Boolean}(instance, vr*, nvr, values*, nValues)
-FMI3_VALUES = CFUNCTYPE(c_int, c_size_t, c_size_t, c_size_t, c_size_t, c_size_t)
-#: fmi3DoStep(instance, t, h, noSetFMUStatePriorToCurrentPoint, *eventHandlingNeeded,
-#:            *terminateSimulation, *earlyReturn, *lastSuccessfulTime)
-FMI3_DO_STEP = CFUNCTYPE(c_int, c_size_t, c_double, c_double, c_bool, c_size_t, c_size_t,
-                         c_size_t, c_size_t)
-
-_TYPE_NAMES = {2: {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"},
-               3: {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}}
-
-#: Names of the FMI functions the loop can report as failed; the loop reports the index.
-FUNCTIONS = tuple(f"fmi{v}{verb}{t}" for v in (2, 3) for t in _TYPE_NAMES[v].values()
-                  for verb in ("Set", "Get")) + (
-    "fmi2DoStep", "fmi3DoStep", "fmi3DoStep (terminateSimulation)") + tuple(
-    name for name, _ in ME_FUNCTIONS) + ME_EXTRA_CODES
-#: Where the codes of the model-exchange helpers (0, 1, ...) start in FUNCTIONS.
-ME_BASE = FUNCTIONS.index(ME_FUNCTIONS[0][0])
+from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange
+from cosim.fmu.fmi3 import Fmi3CoSimulation
+from cosim.fmu.instance import VALUE_KINDS, WARNING
+from cosim.fmu.me_integrator import FAILURES as INTEGRATOR_FAILURES
 
 
-def function_code(name: str) -> int:
-    """The integer standing for FMI function ``name`` in the loop's report."""
-    return FUNCTIONS.index(name)
+def _failure_table() -> tuple[tuple[str, ...], dict]:
+    """Every kind's ``loop_failures`` one after the other, and where each kind's names begin."""
+    names: list[str] = []
+    starts = {}
+    for cls in (Fmi2CoSimulation, Fmi2ModelExchange, Fmi3CoSimulation):
+        starts[cls] = len(names)
+        names.extend(cls.loop_failures())
+    return tuple(names), starts
 
 
-def _address(function) -> int:
-    return ctypes.cast(function, ctypes.c_void_p).value
+#: Names of what the loop can report as failed; the loop reports the index.
+FUNCTIONS, _KIND_START = _failure_table()
 
 
 class FmuLowering:
-    """Code and arguments that drive one FMU (co-simulation or model exchange) from the loop.
+    """Code and arguments that drive one FMU (of any kind) from the loop.
 
     Parameters
     ----------
@@ -74,38 +60,44 @@ class FmuLowering:
 
     def __init__(self, i: int, slot, s: np.ndarray, x: np.ndarray):
         block = slot.block
-        self.i = i
         inst = block.instance
-        self.version = 3 if block.iface.fmi_version.startswith("3") else 2
-        dll = inst.fmu.dll
-        values = FMI3_VALUES if self.version == 3 else FMI2_VALUES
-        prefix = f"fmi{self.version}"
-        names = _TYPE_NAMES[self.version]
-        self.args: dict[str, object] = {f"c{i}": ctypes.cast(inst._c, ctypes.c_void_p).value}
+        cls = type(inst)
+        self.i = i
+        self.instance_class = cls
+        self._start = _KIND_START[cls]
+        self._failures = cls.loop_failures()
+        self.counts_values = cls.PASSES_VALUE_COUNT
+        self.boolean_is_c_bool = np.dtype(cls.bool_dtype) == np.bool_
+        self.args: dict[str, object] = {f"c{i}": inst.handle}
         self.functions: dict[str, str] = {}
-        for kind in ("Real", "Integer", "Boolean"):
+        for value_kind in VALUE_KINDS:
             for verb in ("Set", "Get"):
-                name = f"{prefix}{verb}{names[kind]}"
-                arg = f"F{i}_{verb.lower()}{kind}"
-                self.args[arg] = values(_address(getattr(dll, name)))
+                name = cls.value_function(verb, value_kind)
+                arg = f"F{i}_{verb.lower()}{value_kind}"
+                self.args[arg] = cls.VALUES_PROTOTYPE(inst.function_address(name))
                 self.functions[arg] = name
-        self.model_exchange = block.model_exchange
+        self.model_exchange = cls.model_exchange
         if self.model_exchange:  # cosim's integrator, the one the Python loop calls
-            work = inst.work
             self.args[f"M{i}_f"] = inst.functions
             # the settings travel as arguments: a new tolerance compiles nothing new
-            self.args.update({f"M{i}_{name}": getattr(work, name)
-                              for name in ME_WORK + ME_SETTINGS})
+            work = inst.work.arguments()
+            self.work_names = [f"M{i}_{name}" for name in work]
+            self.args.update(zip(self.work_names, work.values()))
+            self._integrator_start = self._start + self._failures.index(INTEGRATOR_FAILURES[0])
             at = offset_in(slot.x, x)
             self.views = [f"x{i} = x[{at}:{at + slot.x.size}]"]
         else:
             self.views = []
-            step = FMI3_DO_STEP if self.version == 3 else FMI2_DO_STEP
-            self.args[f"F{i}_doStep"] = step(_address(getattr(dll, f"{prefix}DoStep")))
-            self.functions[f"F{i}_doStep"] = f"{prefix}DoStep"
-        if self.version == 3:  # eventHandlingNeeded, terminateSimulation, earlyReturn
-            self.args[f"B{i}"] = np.zeros(3, dtype=np.bool_)
-            self.args[f"T{i}"] = np.zeros(1)  # lastSuccessfulTime
+            self.args[f"F{i}_doStep"] = cls.DO_STEP_PROTOTYPE(
+                inst.function_address(cls.DO_STEP))
+            self.functions[f"F{i}_doStep"] = cls.DO_STEP
+            self.no_set_prior_state = repr(cls.NO_SET_PRIOR_STATE)
+            # where the step function writes its results (FMI 3: flags, last time)
+            self.step_out = [f"S{i}_{k}" for k in range(len(inst.step_out_addresses))]
+            self.args.update(zip(self.step_out, map(np.uintp, inst.step_out_addresses)))
+            self.terminates = inst.terminate_flag is not None
+            if self.terminates:
+                self.args[f"T{i}"] = inst.terminate_flag
         u_at = offset_in(block.bound_inputs, s)
         y_at = offset_in(block.bound_outputs, s)
         self.writes = [self._channel(f"W{i}_{j}", ch, u_at)
@@ -115,6 +107,10 @@ class FmuLowering:
         self.reads = [ch for ch in self.reads if ch is not None]
         self.inputs_change = block.inputs_change
         self.inputs_feed_outputs = block.inputs_feed_outputs
+
+    def _code(self, failure: str) -> int:
+        """The index in ``FUNCTIONS`` the loop reports when ``failure`` happens here."""
+        return self._start + self._failures.index(failure)
 
     def _channel(self, name: str, ch, at: int) -> tuple:
         self.args[name + "_vr"] = np.frombuffer(ch.vrs, dtype=np.uint32).copy()
@@ -145,33 +141,35 @@ class FmuLowering:
         """The state view of a model-exchange FMU."""
         return self.views
 
-    def _me_call(self, call: str) -> list[str]:
+    def _integrator_call(self, call: str) -> list[str]:
+        """``call`` of the model-exchange integrator, which returns (code, status)."""
         return [f"code, st = {call}",
                 "if code >= 0:",
-                f"    cursor[2] = {ME_BASE} + code",
+                f"    cursor[2] = {self._integrator_start} + code",
                 "    cursor[3] = st",
                 "    return 1"]
 
     def _call(self, function: str, *args: str) -> list[str]:
+        """The FMI function passed as argument ``function``, its status checked."""
         i = self.i
-        code = function_code(self.functions[function])
+        code = self._code(self.functions[function])
         return [f"st = {function}(c{i}, {', '.join(args)})",
-                f"if st > 1:",
+                f"if st > {WARNING}:",
                 f"    cursor[2] = {code}",
-                f"    cursor[3] = st",
-                f"    return 1"]
+                "    cursor[3] = st",
+                "    return 1"]
 
     def _values(self, verb: str, channel: tuple) -> list[str]:
         name, kind, n, at, buffered, scatter = channel
         fn = f"F{self.i}_{verb}{kind}"
         lines = []
         if buffered and verb == "set":
-            convert = "s[{a} + q] != 0.0" if kind == "Boolean" and self.version == 3 \
+            convert = "s[{a} + q] != 0.0" if kind == "Boolean" and self.boolean_is_c_bool \
                 else "s[{a} + q]"
             lines += [f"for q in range({n}):",
                       f"    {name}_buf[q] = " + convert.format(a=at)]
         values = f"{name}_buf.ctypes.data" if buffered else f"sa + {8 * at}"
-        extra = (f", {n}",) if self.version == 3 else ()
+        extra = (f", {n}",) if self.counts_values else ()
         lines += self._call(fn, f"{name}_vr.ctypes.data", str(n), values + "".join(extra))
         if buffered and verb == "get":
             where = f"{scatter}[q]" if scatter else f"{at} + q"
@@ -185,7 +183,7 @@ class FmuLowering:
         A co-simulation FMU's outputs are those of its last step: ``t`` is not passed.
         """
         i = self.i
-        lines = self._me_call(f"me_prepare(M{i}_f, c{i}, {t}, x{i})") \
+        lines = self._integrator_call(f"me_prepare(M{i}_f, c{i}, {t}, x{i})") \
             if self.model_exchange else []
         if self.inputs_feed_outputs:
             for ch in self.writes:
@@ -195,29 +193,27 @@ class FmuLowering:
         return lines
 
     def update(self, t: str, h: str) -> list[str]:
-        """Set the inputs, then ``DoStep`` from t over h."""
+        """Set the inputs, then advance from t over h: ``DoStep``, or the integrator."""
         i = self.i
         lines = []
         if self.inputs_change:
             for ch in self.writes:
                 lines += self._values("set", ch)
         if self.model_exchange:
-            work = ", ".join(f"M{i}_{name}" for name in ME_WORK + ME_SETTINGS)
-            lines += self._me_call(f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, {work})")
-        elif self.version == 3:
-            lines += self._call(f"F{i}_doStep", t, h, "True", f"B{i}.ctypes.data",
-                                f"B{i}.ctypes.data + 1", f"B{i}.ctypes.data + 2",
-                                f"T{i}.ctypes.data")
-            code = function_code("fmi3DoStep (terminateSimulation)")
-            lines += [f"if B{i}[1]:", f"    cursor[2] = {code}", "    cursor[3] = 3",
-                      "    return 1"]
+            work = ", ".join(self.work_names)
+            lines += self._integrator_call(
+                f"me_integrate(M{i}_f, c{i}, {t}, {h}, x{i}, {work})")
         else:
-            lines += self._call(f"F{i}_doStep", t, h, "1")
+            lines += self._call(f"F{i}_doStep", t, h, self.no_set_prior_state, *self.step_out)
+            if self.terminates:  # the FMU asked to end the run: an Error, as in Python
+                code = self._code(self.instance_class.TERMINATED)
+                lines += [f"if T{i}[0]:", f"    cursor[2] = {code}", "    cursor[3] = 3",
+                          "    return 1"]
         return lines
 
     def key(self) -> str:
         """What of this FMU shapes the generated code (not its addresses)."""
-        me = "me" if self.model_exchange else "cs"
-        return (f"fmi{self.version}:{me}:{self.inputs_change}:{self.inputs_feed_outputs}:"
-                f"{self.writes}:{self.reads}")
+        cls = self.instance_class
+        return (f"{cls.__module__}.{cls.__qualname__}:{self.inputs_change}:"
+                f"{self.inputs_feed_outputs}:{self.writes}:{self.reads}")
 
