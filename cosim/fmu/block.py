@@ -5,6 +5,9 @@ same name; parameters become block parameters. Real signals come first in
 each direction so that fmi*GetReal writes straight into the plan's output
 array and fmi*SetReal reads straight from its input array; Integer and
 Boolean values go through small typed buffers.
+
+Which class runs the FMU is looked up by its kind (FMI version and interface)
+in :mod:`cosim.fmu.kinds`.
 """
 
 from __future__ import annotations
@@ -20,12 +23,12 @@ from cosim.block import Block, BlockConfigError
 from cosim.errors import FmuError, choices, did_you_mean
 from cosim.fmu.build import resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
-from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange
-from cosim.fmu.fmi3 import Fmi3CoSimulation
-from cosim.fmu.instance import VALUE_KINDS, pointer, vr_array
+from cosim.fmu.instance import VALUE_KINDS, FmuInstance, pointer, vr_array
+from cosim.fmu.kinds import instance_class, major_version
 from cosim.ports import Parameter, PowerPort, Signal
 
 _ORDER = {kind: i for i, kind in enumerate(VALUE_KINDS)}
+_INTERFACE_WORDS = {"CoSimulation": "co-simulation", "ModelExchange": "model exchange"}
 
 
 @dataclass
@@ -113,6 +116,9 @@ class FmuBlock(Block):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
+        #: The class that runs this FMU (:mod:`cosim.fmu.kinds`).
+        self.instance_class: type[FmuInstance] = instance_class(self.iface.fmi_version,
+                                                                self.fmi_type)
         self.substeps = int(substeps)
         self.solver = self._choose_solver(solver, tolerance)
         tolerance = dict(tolerance or {})
@@ -198,13 +204,15 @@ class FmuBlock(Block):
         return tuple(sorted(deps))
 
     def _choose_interface(self, wanted: str | None) -> str:
+        version = self.iface.fmi_version
         offered = list(self.iface.model_identifiers)
-        if self.iface.fmi_version.startswith("3") and "ModelExchange" in offered \
-                and wanted == "ModelExchange":
-            raise FmuError("FMI 3.0 model exchange is not supported; use its co-simulation "
-                           "interface")
         if wanted is None:
             wanted = "CoSimulation" if "CoSimulation" in offered else "ModelExchange"
+        if wanted in offered and instance_class(version, wanted) is None:
+            runnable = [i for i in offered if instance_class(version, i) is not None]
+            raise FmuError(f"FMI {version} {_INTERFACE_WORDS.get(wanted, wanted)} is not "
+                           "supported" + (f"; use its {_INTERFACE_WORDS[runnable[0]]} "
+                                          "interface" if runnable else ""))
         if wanted not in offered:
             raise BlockConfigError(f"{self.fmu_path.name} has no {wanted} interface "
                                    f"(it offers {', '.join(offered) or 'none'})", None,
@@ -212,7 +220,7 @@ class FmuBlock(Block):
         return wanted
 
     def _choose_solver(self, solver: str | None, tolerance: dict | None) -> str:
-        if self.fmi_type != "ModelExchange" and (solver or tolerance):
+        if not self.model_exchange and (solver or tolerance):
             raise BlockConfigError(f"'solver:' and 'tolerance:' choose how cosim integrates a "
                                    f"model-exchange FMU; {self.fmu_path.name} runs as "
                                    f"{self.fmi_type} and integrates itself", None,
@@ -229,13 +237,12 @@ class FmuBlock(Block):
         return stats() if stats else None
 
     def _check_types(self) -> None:
-        if not self.iface.fmi_version.startswith("3"):
-            return
-        exchanged = Fmi3CoSimulation.EXCHANGED_TYPES
+        exchanged = self.instance_class.EXCHANGED_TYPES
         for v in self.iface.inputs + self.iface.outputs + self.iface.parameters:
             if v.fmi_type not in exchanged:
-                raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI 3 type "
-                               f"{v.fmi_type}; cosim exchanges {', '.join(exchanged)}")
+                raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI "
+                               f"{major_version(self.iface.fmi_version)} type {v.fmi_type}; "
+                               f"cosim exchanges {', '.join(exchanged)}")
 
     def declared_power_ports(self) -> tuple[PowerPort, ...]:
         sizes = {s.name: s.size for s in self.input_signals + self.output_signals}
@@ -256,22 +263,18 @@ class FmuBlock(Block):
         return tuple(ports)
 
     def num_states(self) -> int:
-        return self.iface.n_states if self.fmi_type == "ModelExchange" else 0
+        return self.iface.n_states if self.model_exchange else 0
 
     # ----------------------------------------------------------------- binding
     def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
         self._unzip_dir = extract(str(self.fmu_path))
-        if self.iface.fmi_version.startswith("3"):
-            self.instance = Fmi3CoSimulation(self.iface, self._unzip_dir, self.name)
-        elif self.fmi_type == "CoSimulation":
-            self.instance = Fmi2CoSimulation(self.iface, self._unzip_dir, self.name)
-        else:
-            self.instance = Fmi2ModelExchange(self.iface, self._unzip_dir, self.name,
-                                              self.substeps, self.solver, self.rtol, self.atol)
+        solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
+                      atol=self.atol) if self.model_exchange else {}
+        self.instance = self.instance_class(self.iface, self._unzip_dir, self.name, **solver)
         self._u = u
         self._x_ptr = pointer(x) if x.size else None
-        self._model_exchange = self.fmi_type == "ModelExchange"
+        self._model_exchange = self.model_exchange
         inst = self.instance
         self._writes = [(inst.setter(ch.kind), ch) for ch in self._channels(self._in_vars, u)]
         # Real outputs are read in one call; Integer and Boolean ones only if used.
@@ -285,7 +288,7 @@ class FmuBlock(Block):
                                         for sig in self.output_signals
                                         if sig.name in self.live_outputs)
         self._y = y
-        if self.fmi_type == "CoSimulation" and not self._inputs_change:
+        if not self.model_exchange and not self._inputs_change:
             self.update = self._step_only
 
     # ----------------------------------------------------------------- for the compiled loop
@@ -321,7 +324,7 @@ class FmuBlock(Block):
     @property
     def model_exchange(self) -> bool:
         """Whether cosim integrates the FMU (its states are plan states)."""
-        return self.fmi_type == "ModelExchange"
+        return self.instance_class.model_exchange
 
     def _channels(self, variables, view: np.ndarray) -> list[Channel]:
         inst = self.instance

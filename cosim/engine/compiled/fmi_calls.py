@@ -9,7 +9,7 @@ baked into the cached machine code. Pointer parameters are declared as
 every platform numba supports, a pointer and a ``size_t`` are passed alike.
 
 Everything that depends on the FMU's kind comes from the class that runs it
-(:mod:`cosim.fmu.instance`): function names and prototypes, how values are
+(:mod:`cosim.fmu.kinds`): function names and prototypes, how values are
 passed, and whether the FMU steps itself (its ``DoStep``) or cosim's
 integrator advances it (model exchange, :mod:`cosim.fmu.me_integrator`).
 The lowering uses only the instance's public handles.
@@ -25,9 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.engine.views import offset_in
-from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange
-from cosim.fmu.fmi3 import Fmi3CoSimulation
 from cosim.fmu.instance import VALUE_KINDS, WARNING
+from cosim.fmu.kinds import instance_classes
 from cosim.fmu.me_integrator import FAILURES as INTEGRATOR_FAILURES
 
 
@@ -35,7 +34,7 @@ def _failure_table() -> tuple[tuple[str, ...], dict]:
     """Every kind's ``loop_failures`` one after the other, and where each kind's names begin."""
     names: list[str] = []
     starts = {}
-    for cls in (Fmi2CoSimulation, Fmi2ModelExchange, Fmi3CoSimulation):
+    for cls in instance_classes():
         starts[cls] = len(names)
         names.extend(cls.loop_failures())
     return tuple(names), starts
@@ -61,7 +60,7 @@ class FmuLowering:
     def __init__(self, i: int, slot, s: np.ndarray, x: np.ndarray):
         block = slot.block
         inst = block.instance
-        cls = type(inst)
+        cls = block.instance_class
         self.i = i
         self.instance_class = cls
         self._start = _KIND_START[cls]
