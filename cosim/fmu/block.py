@@ -17,7 +17,6 @@ import shutil
 from dataclasses import dataclass
 
 import numpy as np
-from fmpy import extract
 
 from cosim.block import Block, BlockConfigError
 from cosim.errors import FmuError, choices, did_you_mean
@@ -268,6 +267,8 @@ class FmuBlock(Block):
     # ----------------------------------------------------------------- binding
     def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
+        # fmpy is imported when an FMU is first bound: it takes about 0.5 s.
+        from fmpy import extract
         self._unzip_dir = extract(str(self.fmu_path))
         solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
                       atol=self.atol) if self.model_exchange else {}

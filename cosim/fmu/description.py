@@ -10,8 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmpy import read_model_description
-
 from cosim.errors import FmuError
 
 #: FMI types that cosim carries (all as float64 in the plan), by FMI version.
@@ -119,6 +117,8 @@ def read_interface(path: str | Path) -> FmuInterface:
     FmuError
         If the file is not a readable FMU.
     """
+    # fmpy is imported when an FMU is first read: it takes about 0.5 s.
+    from fmpy import read_model_description
     path = Path(path)
     try:
         md = read_model_description(str(path), validate=False)
