@@ -33,11 +33,9 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.errors import FmuBuildError, FmuError, FmuNotFoundError
+from cosim.errors import FmuBuildError, FmuNotFoundError
 
 __all__ = [
-    "FmuBuildError",
-    "FmuNotFoundError",
     "binary_platform",
     "build_fmu",
     "cache_dir",

@@ -14,8 +14,9 @@ import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
+from cosim.errors import FmuBuildError, FmuNotFoundError
 from cosim.fmu import build
-from cosim.fmu.build import FmuBuildError, FmuNotFoundError, build_fmu, resolve_fmu
+from cosim.fmu.build import build_fmu, resolve_fmu
 
 REPO = Path(__file__).parents[2]
 FMUS = REPO / "fmus"
