@@ -5,6 +5,9 @@ same name; parameters become block parameters. Real signals come first in
 each direction so that fmi*GetReal writes straight into the plan's output
 array and fmi*SetReal reads straight from its input array; Integer and
 Boolean values go through small typed buffers.
+
+Which class runs the FMU is looked up by its kind (FMI version and interface)
+in :mod:`cosim.fmu.kinds`.
 """
 
 from __future__ import annotations
@@ -14,29 +17,50 @@ import shutil
 from dataclasses import dataclass
 
 import numpy as np
-from fmpy import extract
 
 from cosim.block import Block, BlockConfigError
 from cosim.errors import FmuError, choices, did_you_mean
 from cosim.fmu.build import resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
-from cosim.fmu.fmi2 import Fmi2CoSimulation, Fmi2ModelExchange, pointer, vr_array
-from cosim.fmu.fmi3 import SUPPORTED_TYPES, Fmi3CoSimulation
+from cosim.fmu.instance import VALUE_KINDS, FmuInstance, pointer, vr_array
+from cosim.fmu.kinds import instance_class, major_version
 from cosim.ports import Parameter, PowerPort, Signal
 
-_ORDER = {"Real": 0, "Integer": 1, "Boolean": 2}
+_ORDER = {kind: i for i, kind in enumerate(VALUE_KINDS)}
+_INTERFACE_WORDS = {"CoSimulation": "co-simulation", "ModelExchange": "model exchange"}
 
 
 @dataclass
-class _Channel:
-    """Values of one FMI type moving in one direction, bound to plan memory."""
+class Channel:
+    """Values of one kind moving in one direction between the plan and the FMU.
+
+    Attributes
+    ----------
+    kind : str
+        ``"Real"``, ``"Integer"`` or ``"Boolean"``.
+    vrs : ctypes array of unsigned int
+        Their value references.
+    n : int
+        How many values.
+    start : int
+        Offset of the first value in the block's input or output view.
+    names : frozenset of str
+        The signals the values belong to.
+    elements : tuple of str
+        The signal of each value, in order.
+    buffer : ndarray or None
+        The typed buffer Integer and Boolean values go through (None for Real
+        values, which the FMU reads or writes in plan memory).
+    ptr : ctypes pointer
+        What the FMI function reads or writes: the plan's memory or ``buffer``.
+    """
 
     kind: str
     vrs: object
     n: int
-    start: int  # offset of the first value in the block's u or y view
+    start: int
     names: frozenset = frozenset()
-    elements: tuple = ()  # the signal each value belongs to
+    elements: tuple = ()
     buffer: np.ndarray | None = None
     ptr: object = None
 
@@ -91,6 +115,9 @@ class FmuBlock(Block):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
+        #: The class that runs this FMU (:mod:`cosim.fmu.kinds`).
+        self.instance_class: type[FmuInstance] = instance_class(self.iface.fmi_version,
+                                                                self.fmi_type)
         self.substeps = int(substeps)
         self.solver = self._choose_solver(solver, tolerance)
         tolerance = dict(tolerance or {})
@@ -176,13 +203,15 @@ class FmuBlock(Block):
         return tuple(sorted(deps))
 
     def _choose_interface(self, wanted: str | None) -> str:
+        version = self.iface.fmi_version
         offered = list(self.iface.model_identifiers)
-        if self.iface.fmi_version.startswith("3") and "ModelExchange" in offered \
-                and wanted == "ModelExchange":
-            raise FmuError("FMI 3.0 model exchange is not supported; use its co-simulation "
-                           "interface")
         if wanted is None:
             wanted = "CoSimulation" if "CoSimulation" in offered else "ModelExchange"
+        if wanted in offered and instance_class(version, wanted) is None:
+            runnable = [i for i in offered if instance_class(version, i) is not None]
+            raise FmuError(f"FMI {version} {_INTERFACE_WORDS.get(wanted, wanted)} is not "
+                           "supported" + (f"; use its {_INTERFACE_WORDS[runnable[0]]} "
+                                          "interface" if runnable else ""))
         if wanted not in offered:
             raise BlockConfigError(f"{self.fmu_path.name} has no {wanted} interface "
                                    f"(it offers {', '.join(offered) or 'none'})", None,
@@ -190,7 +219,7 @@ class FmuBlock(Block):
         return wanted
 
     def _choose_solver(self, solver: str | None, tolerance: dict | None) -> str:
-        if self.fmi_type != "ModelExchange" and (solver or tolerance):
+        if not self.model_exchange and (solver or tolerance):
             raise BlockConfigError(f"'solver:' and 'tolerance:' choose how cosim integrates a "
                                    f"model-exchange FMU; {self.fmu_path.name} runs as "
                                    f"{self.fmi_type} and integrates itself", None,
@@ -207,12 +236,12 @@ class FmuBlock(Block):
         return stats() if stats else None
 
     def _check_types(self) -> None:
-        if not self.iface.fmi_version.startswith("3"):
-            return
+        exchanged = self.instance_class.EXCHANGED_TYPES
         for v in self.iface.inputs + self.iface.outputs + self.iface.parameters:
-            if v.fmi_type not in SUPPORTED_TYPES:
-                raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI 3 type "
-                               f"{v.fmi_type}; cosim exchanges {', '.join(SUPPORTED_TYPES)}")
+            if v.fmi_type not in exchanged:
+                raise FmuError(f"variable '{v.name}' of {self.fmu_path.name} has FMI "
+                               f"{major_version(self.iface.fmi_version)} type {v.fmi_type}; "
+                               f"cosim exchanges {', '.join(exchanged)}")
 
     def declared_power_ports(self) -> tuple[PowerPort, ...]:
         sizes = {s.name: s.size for s in self.input_signals + self.output_signals}
@@ -233,22 +262,20 @@ class FmuBlock(Block):
         return tuple(ports)
 
     def num_states(self) -> int:
-        return self.iface.n_states if self.fmi_type == "ModelExchange" else 0
+        return self.iface.n_states if self.model_exchange else 0
 
     # ----------------------------------------------------------------- binding
     def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
+        # fmpy is imported when an FMU is first bound: it takes about 0.5 s.
+        from fmpy import extract
         self._unzip_dir = extract(str(self.fmu_path))
-        if self.iface.fmi_version.startswith("3"):
-            self.instance = Fmi3CoSimulation(self.iface, self._unzip_dir, self.name)
-        elif self.fmi_type == "CoSimulation":
-            self.instance = Fmi2CoSimulation(self.iface, self._unzip_dir, self.name)
-        else:
-            self.instance = Fmi2ModelExchange(self.iface, self._unzip_dir, self.name,
-                                              self.substeps, self.solver, self.rtol, self.atol)
+        solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
+                      atol=self.atol) if self.model_exchange else {}
+        self.instance = self.instance_class(self.iface, self._unzip_dir, self.name, **solver)
         self._u = u
         self._x_ptr = pointer(x) if x.size else None
-        self._model_exchange = self.fmi_type == "ModelExchange"
+        self._model_exchange = self.model_exchange
         inst = self.instance
         self._writes = [(inst.setter(ch.kind), ch) for ch in self._channels(self._in_vars, u)]
         # Real outputs are read in one call; Integer and Boolean ones only if used.
@@ -262,7 +289,7 @@ class FmuBlock(Block):
                                         for sig in self.output_signals
                                         if sig.name in self.live_outputs)
         self._y = y
-        if self.fmi_type == "CoSimulation" and not self._inputs_change:
+        if not self.model_exchange and not self._inputs_change:
             self.update = self._step_only
 
     # ----------------------------------------------------------------- for the compiled loop
@@ -276,12 +303,12 @@ class FmuBlock(Block):
         return self._y
 
     @property
-    def input_channels(self) -> list[_Channel]:
+    def input_channels(self) -> list[Channel]:
         """Values written into the FMU, one channel per FMI type, in call order."""
         return [ch for _, ch in self._writes]
 
     @property
-    def output_channels(self) -> list[_Channel]:
+    def output_channels(self) -> list[Channel]:
         """Values read from the FMU (Integer and Boolean ones only if used)."""
         return [ch for _, ch in self._reads]
 
@@ -297,18 +324,19 @@ class FmuBlock(Block):
 
     @property
     def model_exchange(self) -> bool:
-        return self.fmi_type == "ModelExchange"
+        """Whether cosim integrates the FMU (its states are plan states)."""
+        return self.instance_class.model_exchange
 
-    def _channels(self, variables, view: np.ndarray) -> list[_Channel]:
+    def _channels(self, variables, view: np.ndarray) -> list[Channel]:
         inst = self.instance
         channels, offset = [], 0
-        for kind in ("Real", "Integer", "Boolean"):
+        for kind in VALUE_KINDS:
             vs = [v for v in variables if v.kind == kind]
             if not vs:
                 continue
-            ch = _Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
-                          names=frozenset(self.element_of[v.name][0] for v in vs),
-                          elements=tuple(self.element_of[v.name][0] for v in vs))
+            ch = Channel(kind, vr_array([v.vr for v in vs]), len(vs), offset,
+                         names=frozenset(self.element_of[v.name][0] for v in vs),
+                         elements=tuple(self.element_of[v.name][0] for v in vs))
             if kind == "Real":
                 ch.ptr = pointer(view[offset:offset + len(vs)])
             else:
@@ -364,7 +392,7 @@ class FmuBlock(Block):
         if self._inputs_change:
             self._set_inputs()
         if self._model_exchange:
-            self.instance.integrate(t, h, x, self._x_ptr)
+            self.instance.integrate(t, h, x)
         else:
             self.instance.do_step(t, h)
 
