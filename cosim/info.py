@@ -7,6 +7,9 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.block import Block
+from cosim.blocks.registry import block_type
+from cosim.fmu.block import FmuBlock
+from cosim.pipeline import load
 
 
 def _table(rows: list[dict]) -> str:
@@ -71,7 +74,6 @@ def describe(target: str) -> str:
     """Describe an FMU path, a YAML diagram or a registered block type."""
     path = Path(target)
     if path.suffix in (".yaml", ".yml"):
-        from cosim.pipeline import load
         plan = load(path).plan()
         try:
             parts = [f"diagram {path}: {len(plan.blocks)} blocks, order "
@@ -81,7 +83,5 @@ def describe(target: str) -> str:
         finally:
             plan.close()
     if path.suffix == ".fmu" or (path.is_dir() and (path / "modelDescription.xml").exists()):
-        from cosim.fmu.block import FmuBlock
         return describe_block(FmuBlock(path.stem, path))
-    from cosim.blocks.registry import block_type
     return describe_type(block_type(target))

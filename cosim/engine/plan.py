@@ -34,6 +34,7 @@ from cosim.errors import (
     CosimError, DiagramError, FmuBuildError, FmuNotFoundError, Problem, ProblemCollector,
     RecordingSizeWarning, choices, did_you_mean,
 )
+from cosim.fmu.block import FmuBlock
 
 
 #: Above this many bytes of recording the plan warns (COSIM_RECORD_LIMIT_BYTES overrides).
@@ -160,7 +161,6 @@ class Plan:
             step = spec.step if spec.step is not None else self.base_step
             try:
                 if spec.fmu is not None:
-                    from cosim.fmu.block import FmuBlock  # fmpy only when an FMU is used
                     block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
                                      spec.fmi_type, spec.substeps, spec.energy.get("stored"),
                                      spec.energy.get("dissipated"), spec.vectors,

@@ -29,12 +29,12 @@ from cosim.engine.compiled.runtime import CLOCK_GETTIME
 from cosim.engine.passes import plan_passes
 from cosim.engine.runtime import CHECK_EVERY
 from cosim.errors import NotCompilable
+from cosim.fmu.block import FmuBlock
 from cosim.kernel import is_kernel
 
 
 def lower_slot(i: int, slot, plan):
     """The lowering of one block, or NotCompilable saying why there is none."""
-    from cosim.fmu.block import FmuBlock  # fmpy only when the plan has FMUs
     block = slot.block
     if isinstance(block, FmuBlock):
         return FmuLowering(i, slot, plan.s, plan.x)
