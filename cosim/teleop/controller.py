@@ -25,6 +25,8 @@ Each part switches off with one parameter, so ablations are one line.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -39,24 +41,139 @@ from cosim.teleop.linalg2 import dot, matvec, quad, tmatvec
 from cosim.teleop.potential import joint_potential_entries
 from cosim.teleop.pvfc import field_entries, normalise, pvfc_entries
 
-#: Where each scalar sits in the packed parameter vector (see LeeLiController.parameters).
-NAMES = ("rho", "eta", "Kp_1", "Kp_2", "Kv_1", "Kv_2",
-         "m_a", "m_b", "m_d", "m_l1", "m_l2", "s_a", "s_b", "s_d", "s_l1", "s_l2",
-         "pvfc_on", "sigma", "E_V", "field_rate", "field_q2", "field_gain", "field_blend",
-         "pot_on", "m_cx", "m_cy", "m_ra", "m_rb", "m_k", "s_cx", "s_cy", "s_ra", "s_rb", "s_k",
-         "ff_on", "scaling_on", "passive_on", "euler", "M_fL", "M_fE", "f_o",
-         "D_max", "gamma", "delta_v", "epsilon", "alpha_1", "alpha_2", "alpha_o1", "alpha_o2",
-         "init_theorem2", "E_L_bound", "period")
-P = {name: i for i, name in enumerate(NAMES)}
-#: The same offsets as module-level integers, for the kernels (numba reads them as constants).
-(P_RHO, P_ETA, P_KP_1, P_KP_2, P_KV_1, P_KV_2,
- P_M_A, P_M_B, P_M_D, P_M_L1, P_M_L2, P_S_A, P_S_B, P_S_D, P_S_L1, P_S_L2,
- P_PVFC_ON, P_SIGMA, P_E_V, P_FIELD_RATE, P_FIELD_Q2, P_FIELD_GAIN, P_FIELD_BLEND,
- P_POT_ON, P_M_CX, P_M_CY, P_M_RA, P_M_RB, P_M_K, P_S_CX, P_S_CY, P_S_RA, P_S_RB, P_S_K,
- P_FF_ON, P_SCALING_ON, P_PASSIVE_ON, P_EULER, P_M_FL, P_M_FE, P_F_O,
- P_D_MAX, P_GAMMA, P_DELTA_V, P_EPSILON, P_ALPHA_1, P_ALPHA_2, P_ALPHA_O1, P_ALPHA_O2,
- P_INIT_THEOREM2, P_E_L_BOUND, P_PERIOD) = range(len(NAMES))
-assert P_PERIOD == P["period"] == len(NAMES) - 1
+
+@dataclass(frozen=True)
+class PackedField:
+    """One stretch of the controller's packed parameter vector ``p``.
+
+    Attributes
+    ----------
+    name : str
+        The declared parameter it packs, or, with ``derive``, the name of a value
+        the block derives from its parameters and step.
+    offset : int
+        Index of its first element in ``p``.
+    elements : tuple of str
+        Suffixes naming its elements (``Kp`` with ``("1", "2")`` packs ``Kp_1``,
+        ``Kp_2``); empty for a single number named ``name``.
+    derive : callable or None
+        ``derive(params, step)`` gives the value, for a field that is no declared
+        parameter; None packs ``params[name]`` as it is.
+    tunable : bool
+        Whether a timed event may change it during a run.
+    """
+
+    name: str
+    offset: int
+    elements: tuple[str, ...] = ()
+    derive: Callable[[dict, float], float] | None = None
+    tunable: bool = False
+
+    @property
+    def width(self) -> int:
+        """Number of elements in ``p``."""
+        return len(self.elements) or 1
+
+    @property
+    def span(self) -> slice:
+        """Where it sits in ``p``."""
+        return slice(self.offset, self.offset + self.width)
+
+    @property
+    def element_names(self) -> tuple[str, ...]:
+        """The name of each element (``name_suffix``; ``name`` for a single number)."""
+        return tuple(f"{self.name}_{e}" for e in self.elements) or (self.name,)
+
+    def value(self, params: dict, step: float) -> np.ndarray:
+        """Its elements (float64) for parameter values ``params`` and step ``step`` [s]."""
+        raw = self.derive(params, step) if self.derive is not None else params[self.name]
+        value = np.atleast_1d(np.asarray(raw, dtype=float)).ravel()
+        if value.size != self.width:
+            raise BlockConfigError(f"parameter '{self.name}' needs {self.width} number(s), "
+                                   f"got {value.size}", self.name)
+        return value
+
+
+class ParameterLayout:
+    """The packed parameter vector, field after field, in the order of the calls to
+    :meth:`add` (made once, at import).
+
+    ``add`` returns the offset (or the element offsets) of the field it appends,
+    which this module binds to the ``P_*`` constants: the kernels read ``p`` at
+    module-level integers, which numba compiles in as constants.
+    """
+
+    def __init__(self) -> None:
+        self.fields: list[PackedField] = []
+        self.size = 0
+
+    def add(self, name: str, *elements: str, derive: Callable | None = None,
+            tunable: bool = False) -> int | range:
+        """Append a field (see :class:`PackedField`); its offset, or its elements'."""
+        field = PackedField(name, self.size, elements, derive, tunable)
+        self.fields.append(field)
+        self.size += field.width
+        return range(field.offset, field.offset + field.width) if elements else field.offset
+
+    def offsets(self) -> dict[str, int]:
+        """Element name -> index in the vector, for every element."""
+        return {element: field.offset + i for field in self.fields
+                for i, element in enumerate(field.element_names)}
+
+    def field(self, name: str) -> PackedField | None:
+        """The field named ``name``, or None."""
+        return next((f for f in self.fields if f.name == name), None)
+
+    def vector(self, params: dict, step: float) -> np.ndarray:
+        """The packed vector (float64) for parameter values ``params`` and step ``step``."""
+        return np.concatenate([field.value(params, step) for field in self.fields])
+
+
+#: The packed parameter vector: each line appends a field and binds its offsets for the
+#: kernels. A field packs the declared parameter of its name (LeeLiController.parameters)
+#: unless it derives its value; ``tunable`` fields may change during a run.
+LAYOUT = ParameterLayout()
+P_RHO = LAYOUT.add("rho", tunable=True)
+P_ETA = LAYOUT.add("eta", tunable=True)
+P_KP_1, P_KP_2 = LAYOUT.add("Kp", "1", "2", tunable=True)
+P_KV_1, P_KV_2 = LAYOUT.add("Kv", "1", "2", tunable=True)
+(P_MASTER_MODEL_A, P_MASTER_MODEL_B, P_MASTER_MODEL_D, P_MASTER_MODEL_L1,
+ P_MASTER_MODEL_L2) = LAYOUT.add("master_model", "a", "b", "d", "l1", "l2")
+(P_SLAVE_MODEL_A, P_SLAVE_MODEL_B, P_SLAVE_MODEL_D, P_SLAVE_MODEL_L1,
+ P_SLAVE_MODEL_L2) = LAYOUT.add("slave_model", "a", "b", "d", "l1", "l2")
+P_PVFC_ON = LAYOUT.add("pvfc_on", tunable=True)
+P_SIGMA = LAYOUT.add("sigma", tunable=True)
+P_E_V = LAYOUT.add("E_V", tunable=True)
+P_FIELD_RATE = LAYOUT.add("field_rate", tunable=True)
+P_FIELD_Q2 = LAYOUT.add("field_q2")
+P_FIELD_GAIN = LAYOUT.add("field_gain")
+P_FIELD_BLEND = LAYOUT.add("field_blend")
+P_POTENTIAL_ON = LAYOUT.add("potential_on", tunable=True)
+(P_MASTER_REGION_CX, P_MASTER_REGION_CY, P_MASTER_REGION_RA,
+ P_MASTER_REGION_RB) = LAYOUT.add("master_region", "cx", "cy", "ra", "rb")
+P_MASTER_REGION_STIFFNESS = LAYOUT.add("master_region_stiffness", tunable=True)
+(P_SLAVE_REGION_CX, P_SLAVE_REGION_CY, P_SLAVE_REGION_RA,
+ P_SLAVE_REGION_RB) = LAYOUT.add("slave_region", "cx", "cy", "ra", "rb")
+P_SLAVE_REGION_STIFFNESS = LAYOUT.add("slave_region_stiffness", tunable=True)
+P_FEEDFORWARD_ON = LAYOUT.add("feedforward_on", tunable=True)
+P_INERTIA_SCALING_ON = LAYOUT.add("inertia_scaling_on", tunable=True)
+P_PASSIVE_ON = LAYOUT.add("passive_on", tunable=True)
+P_FLYWHEEL_EULER = LAYOUT.add(   # 1: the parameter flywheel is "euler", 0: "ledger"
+    "flywheel_euler", derive=lambda params, step: 1.0 if params["flywheel"] == "euler" else 0.0)
+P_FLYWHEEL_INERTIA_LOCKED, P_FLYWHEEL_INERTIA_SHAPE = LAYOUT.add("flywheel_inertia",
+                                                                 "locked", "shape")
+P_F_O = LAYOUT.add("f_o", tunable=True)
+P_D_MAX = LAYOUT.add("D_max")
+P_GAMMA = LAYOUT.add("gamma")
+P_DELTA_V = LAYOUT.add("delta_v")
+P_EPSILON = LAYOUT.add("epsilon")
+P_ALPHA_SCALE_1, P_ALPHA_SCALE_2 = LAYOUT.add("alpha_scale", "1", "2")
+P_ALPHA_OFFSET_1, P_ALPHA_OFFSET_2 = LAYOUT.add("alpha_offset", "1", "2")
+P_INIT_THEOREM2 = LAYOUT.add("init_theorem2")
+P_E_L_BOUND = LAYOUT.add("E_L_bound")
+P_PERIOD = LAYOUT.add("period", derive=lambda params, step: step)  # the block's step [s]
+#: Element name -> offset, for every element of the vector.
+P = LAYOUT.offsets()
 
 #: State layout: committed ledger, then the values the current sample leads to.
 #: E_L, E_E, E_P [J]; x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
@@ -84,10 +201,12 @@ def locked_inertia_entries(q1, q2a, p):
     """The controller's locked inertia rho M1(q1) + M2(q2) / (A A^T) at master joints q1
     and scaled slave coordinates q2a = A q2 + o (pairs), as a 2x2 tuple [kg m^2]."""
     rho = float(p[P_RHO])
-    A1, A2 = float(p[P_ALPHA_1]), float(p[P_ALPHA_2])
-    m = kinematics.inertia_entries(q1[1], float(p[P_M_A]), float(p[P_M_B]), float(p[P_M_D]))
-    s = kinematics.inertia_entries((q2a[1] - float(p[P_ALPHA_O2])) / A2, float(p[P_S_A]),
-                                   float(p[P_S_B]), float(p[P_S_D]))
+    A1, A2 = float(p[P_ALPHA_SCALE_1]), float(p[P_ALPHA_SCALE_2])
+    m = kinematics.inertia_entries(q1[1], float(p[P_MASTER_MODEL_A]),
+                                   float(p[P_MASTER_MODEL_B]), float(p[P_MASTER_MODEL_D]))
+    s = kinematics.inertia_entries((q2a[1] - float(p[P_ALPHA_OFFSET_2])) / A2,
+                                   float(p[P_SLAVE_MODEL_A]), float(p[P_SLAVE_MODEL_B]),
+                                   float(p[P_SLAVE_MODEL_D]))
     return (rho * m[0] + s[0] / (A1 * A1), rho * m[1] + s[1] / (A1 * A2),
             rho * m[2] + s[2] / (A2 * A1), rho * m[3] + s[3] / (A2 * A2))
 
@@ -131,13 +250,14 @@ def control_law(u, tanks, p, T, y, new_tanks):
     rho, eta = float(p[P_RHO]), float(p[P_ETA])
     Kp1, Kp2 = float(p[P_KP_1]), float(p[P_KP_2])
     Kv1, Kv2 = float(p[P_KV_1]), float(p[P_KV_2])
-    ma, mb, md = float(p[P_M_A]), float(p[P_M_B]), float(p[P_M_D])
-    ml1, ml2 = float(p[P_M_L1]), float(p[P_M_L2])
-    sa, sb, sd = float(p[P_S_A]), float(p[P_S_B]), float(p[P_S_D])
-    sl1, sl2 = float(p[P_S_L1]), float(p[P_S_L2])
+    ma = float(p[P_MASTER_MODEL_A])
+    mb, md = float(p[P_MASTER_MODEL_B]), float(p[P_MASTER_MODEL_D])
+    ml1, ml2 = float(p[P_MASTER_MODEL_L1]), float(p[P_MASTER_MODEL_L2])
+    sa, sb, sd = float(p[P_SLAVE_MODEL_A]), float(p[P_SLAVE_MODEL_B]), float(p[P_SLAVE_MODEL_D])
+    sl1, sl2 = float(p[P_SLAVE_MODEL_L1]), float(p[P_SLAVE_MODEL_L2])
     # Kinematic scaling: the slave in coordinates q2a = A q2 + o (A diagonal).
-    A1, A2 = float(p[P_ALPHA_1]), float(p[P_ALPHA_2])
-    q2a = (A1 * q2[0] + float(p[P_ALPHA_O1]), A2 * q2[1] + float(p[P_ALPHA_O2]))
+    A1, A2 = float(p[P_ALPHA_SCALE_1]), float(p[P_ALPHA_SCALE_2])
+    q2a = (A1 * q2[0] + float(p[P_ALPHA_OFFSET_1]), A2 * q2[1] + float(p[P_ALPHA_OFFSET_2]))
     qd2a = (A1 * qd2[0], A2 * qd2[1])
     # Forces in joint space through the controller's own kinematics (J^T f).
     F1 = tmatvec(kinematics.jacobian_entries(q1[0], q1[1], ml1, ml2), f1)
@@ -154,13 +274,15 @@ def control_law(u, tanks, p, T, y, new_tanks):
                                                                 qd2a)
     qE = (q1[0] - q2a[0], q1[1] - q2a[1])
     # Potential fields (38): T_P* = S^-T (-rho dphi1; -dphi2).
-    pot_on = float(p[P_POT_ON])
+    potential_on = float(p[P_POTENTIAL_ON])
     phi1, dphi1_1, dphi1_2 = joint_potential_entries(
-        q1[0], q1[1], ml1, ml2, float(p[P_M_CX]), float(p[P_M_CY]), float(p[P_M_RA]),
-        float(p[P_M_RB]), float(p[P_M_K]) * pot_on)
+        q1[0], q1[1], ml1, ml2, float(p[P_MASTER_REGION_CX]), float(p[P_MASTER_REGION_CY]),
+        float(p[P_MASTER_REGION_RA]), float(p[P_MASTER_REGION_RB]),
+        float(p[P_MASTER_REGION_STIFFNESS]) * potential_on)
     phi2, dphi2_1, dphi2_2 = joint_potential_entries(
-        q2[0], q2[1], sl1, sl2, float(p[P_S_CX]), float(p[P_S_CY]), float(p[P_S_RA]),
-        float(p[P_S_RB]), float(p[P_S_K]) * pot_on)
+        q2[0], q2[1], sl1, sl2, float(p[P_SLAVE_REGION_CX]), float(p[P_SLAVE_REGION_CY]),
+        float(p[P_SLAVE_REGION_RA]), float(p[P_SLAVE_REGION_RB]),
+        float(p[P_SLAVE_REGION_STIFFNESS]) * potential_on)
     dphi2_1, dphi2_2 = dphi2_1 / A1, dphi2_2 / A2
     T_PL = (-rho * dphi1_1 - dphi2_1, -rho * dphi1_2 - dphi2_2)
     # T_PE = phi^T (-rho dphi1) + (phi - I)^T (-dphi2)
@@ -181,11 +303,11 @@ def control_law(u, tanks, p, T, y, new_tanks):
     s_P = (dot(T_coord_L, vL) + dot(T_coord_E, qEd)) * T
     F_L, F_E = split_forces(rho, phi, F1, F2)
     T0_L = (0.0, 0.0)
-    if p[P_SCALING_ON] != 0.0:
+    if p[P_INERTIA_SCALING_ON] != 0.0:
         k = (1.0 - eta) / eta
         T0_L = (k * (F_L[0] + T_PL[0]), k * (F_L[1] + T_PL[1]))
     T_ff_E = (0.0, 0.0)
-    if p[P_FF_ON] != 0.0:
+    if p[P_FEEDFORWARD_ON] != 0.0:
         T_ff_E = (-(F_E[0] + T_PE[0]), -(F_E[1] + T_PE[1]))
     s_L = dot(T0_L, vL) * T
     s_E = dot(T_ff_E, qEd) * T
@@ -194,7 +316,7 @@ def control_law(u, tanks, p, T, y, new_tanks):
     E_L, E_E, E_P = float(tanks[L_EL]), float(tanks[L_EE]), float(tanks[L_EP])
     x_L, x_E, started = float(tanks[L_XL]), float(tanks[L_XE]), float(tanks[L_STARTED])
     f_o = float(p[P_F_O])
-    M_fL, M_fE = float(p[P_M_FL]), float(p[P_M_FE])
+    M_fL, M_fE = float(p[P_FLYWHEEL_INERTIA_LOCKED]), float(p[P_FLYWHEEL_INERTIA_SHAPE])
     # Region C (76) with the Lyapunov function (31).
     eps = float(p[P_EPSILON])
     V = (0.5 * quad(qEd, M_E, qEd)
@@ -212,12 +334,12 @@ def control_law(u, tanks, p, T, y, new_tanks):
     in_C = E_E - 0.5 * M_fE * f_o * f_o > region * sqrt_V
     # Outputs show the storage at this sample, before its action is paid for.
     y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
-    if p[P_PASSIVE_ON] == 0.0:   # ablation: every action in full, tanks only tallied
+    if p[P_PASSIVE_ON] == 0.0:        # ablation: every action in full, tanks only tallied
         c_L = c_E = c_P = 1.0
         xg_L = xg_E = 1.0
         pt = 1.0
         E_L, E_E, E_P = E_L - s_L, E_E + damping - s_E, E_P - s_P
-    elif p[P_EULER] != 0.0:      # the literal explicit-Euler flywheels (not passive)
+    elif p[P_FLYWHEEL_EULER] != 0.0:  # the literal explicit-Euler flywheels (not passive)
         pt = 1.0 if (in_C and x_E != 0.0) else 0.0
         xg_L, xg_E = flywheel.x_g(x_L, f_o), flywheel.x_g(x_E, f_o)
         c_L, c_E, c_P = x_L * flywheel.g(x_L, f_o), pt, 1.0
@@ -229,7 +351,7 @@ def control_law(u, tanks, p, T, y, new_tanks):
         x_E = flywheel.euler_speed(x_E, Tf_E, M_fE, T)
         E_L, E_E = 0.5 * M_fL * x_L * x_L, 0.5 * M_fE * x_E * x_E
         E_P = E_P - s_P
-    else:                        # exact ledgers
+    else:                             # exact ledgers
         xg_L = flywheel.x_g(flywheel.speed(E_L, M_fL), f_o)
         xg_E = flywheel.x_g(flywheel.speed(E_E, M_fE), f_o)
         pt = 1.0 if in_C else 0.0
@@ -360,36 +482,17 @@ class LeeLiController(Block):
                 raise BlockConfigError(f"{name} must be > 0", name)
 
     def parameter_vector(self) -> np.ndarray:
-        p = self.params
-        vector = np.concatenate([
-            [p["rho"], p["eta"]], _pair(p["Kp"], "Kp"), _pair(p["Kv"], "Kv"),
-            p["master_model"], p["slave_model"],
-            [p["pvfc_on"], p["sigma"], p["E_V"], p["field_rate"], p["field_q2"],
-             p["field_gain"], p["field_blend"], p["potential_on"]],
-            p["master_region"], [p["master_region_stiffness"]],
-            p["slave_region"], [p["slave_region_stiffness"]],
-            [p["feedforward_on"], p["inertia_scaling_on"], p["passive_on"],
-             1.0 if p["flywheel"] == "euler" else 0.0],
-            p["flywheel_inertia"], [p["f_o"], p["D_max"], p["gamma"], p["delta_v"],
-                                    p["epsilon"]],
-            _pair(p["alpha_scale"], "alpha_scale"), p["alpha_offset"],
-            [p["init_theorem2"], p["E_L_bound"], self.step]])
-        assert vector.size == len(NAMES)
-        return vector
+        """The parameters packed as :data:`LAYOUT` lays them out (float64)."""
+        return LAYOUT.vector(self.params, self.step)
 
     def parameter_slice(self, name: str) -> slice:
-        scalar = {"rho": "rho", "eta": "eta", "pvfc_on": "pvfc_on", "sigma": "sigma",
-                  "E_V": "E_V", "potential_on": "pot_on", "feedforward_on": "ff_on",
-                  "inertia_scaling_on": "scaling_on", "passive_on": "passive_on",
-                  "f_o": "f_o", "master_region_stiffness": "m_k",
-                  "slave_region_stiffness": "s_k", "field_rate": "field_rate"}
-        if name in scalar:
-            i = P[scalar[name]]
-            return slice(i, i + 1)
-        if name in ("Kp", "Kv"):
-            return slice(P[f"{name}_1"], P[f"{name}_2"] + 1)
-        raise BlockConfigError(f"parameter '{name}' of the controller cannot change during a "
-                               "run", name)
+        """Where parameter ``name`` sits in :meth:`parameter_vector`, if it is one a timed
+        event may change (``tunable`` in :data:`LAYOUT`)."""
+        field = LAYOUT.field(name)
+        if field is None or not field.tunable:
+            raise BlockConfigError(f"parameter '{name}' of the controller cannot change "
+                                   "during a run", name)
+        return field.span
 
     def set_parameter(self, name, value, p) -> None:
         if name in ("Kp", "Kv"):
