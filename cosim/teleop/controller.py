@@ -175,8 +175,8 @@ P_PERIOD = LAYOUT.add("period", derive=lambda params, step: step)  # the block's
 #: Element name -> offset, for every element of the vector.
 P = LAYOUT.offsets()
 
-#: State layout: committed ledger, then the values the current sample leads to.
-#: E_L, E_E, E_P [J]; x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
+#: State layout, the ledger as committed after the last sample: E_L, E_E, E_P [J];
+#: x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
 #: started (0 until the first sample has set E_P = kappa_c,1(0) and, if asked, the
 #: flywheel energies of Theorem 2 from the measured initial state).
 N_TANK = 6
@@ -233,12 +233,28 @@ def guidance_torque(q1, q2a, qd1, qd2a, v_L, M_L, C_L, p):
 
 
 @kernel
-def control_law(u, tanks, p, T, y, new_tanks):
-    """One sample of the controller: torques into ``y``, the tanks it leads to into
-    ``new_tanks``.
+def control_sample(u, tanks, p, T, y):
+    """One sample of the controller: its outputs, and the state it leads to.
 
-    u = (q1, qd1, q2, qd2, f1, f2) [rad, rad/s, rad, rad/s, N, N]; ``tanks`` as
-    committed after the previous sample; T the sample period [s].
+    Parameters
+    ----------
+    u : array
+        (q1, qd1, q2, qd2, f1, f2) [rad, rad/s, rad, rad/s, N, N], as sampled.
+    tanks : array
+        The state (``L_*``) as committed after the previous sample; not written.
+    p : array
+        The packed parameters (:data:`LAYOUT`).
+    T : float
+        The sample period [s].
+    y : array or None
+        Receives the outputs, in the order of ``LeeLiController.outputs``. None
+        computes the state only: what the outputs alone need (guidance, joint
+        torques) is skipped, and compiled away by numba.
+
+    Returns
+    -------
+    tuple
+        The state after this sample, in the order of the ``L_*`` offsets.
     """
     T = float(T)
     q1 = (float(u[0]), float(u[1]))
@@ -289,12 +305,10 @@ def control_law(u, tanks, p, T, y, new_tanks):
     a = tmatvec(phi, (-rho * dphi1_1, -rho * dphi1_2))
     b = tmatvec((phi[0] - 1.0, phi[1], phi[2], phi[3] - 1.0), (-dphi2_1, -dphi2_2))
     T_PE = (a[0] + b[0], a[1] + b[1])
-    # Intrinsically passive: decoupling (28) and PVFC (44), zero supply (skew).
+    # Intrinsically passive: decoupling (28) and PVFC (44, with the outputs), zero
+    # supply (skew).
     T_L = matvec(C_LE, qEd)
     T_E = matvec(C_EL, vL)
-    if p[P_PVFC_ON] != 0.0:
-        G = guidance_torque(q1, q2a, qd1, qd2a, vL, M_L, C_L, p)
-        T_L = (T_L[0] + G[0], T_L[1] + G[1])
     # D-action, always on: dissipates (what the shape flywheel does not recapture).
     T_E = (T_E[0] - Kv1 * qEd[0], T_E[1] - Kv2 * qEd[1])
     # The funded actions and the energy each would supply over this sample [J].
@@ -332,8 +346,8 @@ def control_law(u, tanks, p, T, y, new_tanks):
             E_E = 1.01 * (0.5 * M_fE * f_o * f_o + region * sqrt_V)
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
     in_C = E_E - 0.5 * M_fE * f_o * f_o > region * sqrt_V
-    # Outputs show the storage at this sample, before its action is paid for.
-    y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
+    if y is not None:  # the outputs show the storage at this sample, before its action
+        y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
     if p[P_PASSIVE_ON] == 0.0:        # ablation: every action in full, tanks only tallied
         c_L = c_E = c_P = 1.0
         xg_L = xg_E = 1.0
@@ -363,20 +377,36 @@ def control_law(u, tanks, p, T, y, new_tanks):
         E_E = E_E + recapture - c_E * s_E
         E_P = E_P - c_P * s_P
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
-    T_L = (T_L[0] + c_P * T_coord_L[0] + c_L * T0_L[0],
-           T_L[1] + c_P * T_coord_L[1] + c_L * T0_L[1])
-    T_E = (T_E[0] + c_P * T_coord_E[0] + c_E * T_ff_E[0],
-           T_E[1] + c_P * T_coord_E[1] + c_E * T_ff_E[1])
-    T1, T2a = joint_torques(rho, phi, T_L, T_E)
-    T2 = (A1 * T2a[0], A2 * T2a[1])
-    new_tanks[L_EL], new_tanks[L_EE], new_tanks[L_EP] = E_L, E_E, E_P
-    new_tanks[L_XL], new_tanks[L_XE], new_tanks[L_STARTED] = x_L, x_E, 1.0
-    y[0], y[1], y[2], y[3] = T1[0], T1[1], T2[0], T2[1]
-    y[8] = kappa_c1
-    y[9] = rho * dot(T1, qd1) + dot(T2, qd2)
-    y[10], y[11], y[12], y[13] = pt, xg_L, xg_E, c_P
-    y[14], y[15] = qE[0], qE[1]
-    y[16], y[17] = vL[0], vL[1]
+    if y is not None:
+        if p[P_PVFC_ON] != 0.0:
+            G = guidance_torque(q1, q2a, qd1, qd2a, vL, M_L, C_L, p)
+            T_L = (T_L[0] + G[0], T_L[1] + G[1])
+        T_L = (T_L[0] + c_P * T_coord_L[0] + c_L * T0_L[0],
+               T_L[1] + c_P * T_coord_L[1] + c_L * T0_L[1])
+        T_E = (T_E[0] + c_P * T_coord_E[0] + c_E * T_ff_E[0],
+               T_E[1] + c_P * T_coord_E[1] + c_E * T_ff_E[1])
+        T1, T2a = joint_torques(rho, phi, T_L, T_E)
+        T2 = (A1 * T2a[0], A2 * T2a[1])
+        y[0], y[1], y[2], y[3] = T1[0], T1[1], T2[0], T2[1]
+        y[8] = kappa_c1
+        y[9] = rho * dot(T1, qd1) + dot(T2, qd2)
+        y[10], y[11], y[12], y[13] = pt, xg_L, xg_E, c_P
+        y[14], y[15] = qE[0], qE[1]
+        y[16], y[17] = vL[0], vL[1]
+    return E_L, E_E, E_P, x_L, x_E, 1.0
+
+
+@kernel
+def store_tanks(after, x):
+    """Write the state ``after`` (a tuple in the order of the ``L_*`` offsets) into ``x``."""
+    x[L_EL], x[L_EE], x[L_EP], x[L_XL], x[L_XE], x[L_STARTED] = after
+
+
+@kernel
+def control_law(u, tanks, p, T, y, new_tanks):
+    """One sample of the controller: its outputs into ``y``, the state it leads to into
+    ``new_tanks`` (see :func:`control_sample`)."""
+    store_tanks(control_sample(u, tanks, p, T, y), new_tanks)
 
 
 @register_block
@@ -503,11 +533,11 @@ class LeeLiController(Block):
         super().set_parameter(name, value, p)
 
     def num_states(self) -> int:
-        return 2 * N_TANK  # committed tanks, then the tanks the current sample leads to
+        return N_TANK
 
     def initial_state(self) -> np.ndarray:
         p = self.params
-        x = np.zeros(2 * N_TANK)
+        x = np.zeros(N_TANK)
         x[L_EL], x[L_EE] = p["E_locked0"], p["E_shape0"]
         M_fL, M_fE = p["flywheel_inertia"]
         x[L_XL], x[L_XE] = flywheel.speed(x[L_EL], M_fL), flywheel.speed(x[L_EE], M_fE)
@@ -516,11 +546,13 @@ class LeeLiController(Block):
     @staticmethod
     @kernel
     def output(t, u, x, p, y):
-        # The law runs once per sample; it leaves the tanks it leads to in x's second half.
-        control_law(u, x[:N_TANK], p, p[P_PERIOD], y, x[N_TANK:])
+        # The outputs only: the state this sample leads to is the update's to commit.
+        control_sample(u, x, p, p[P_PERIOD], y)
 
     @staticmethod
     @kernel
     def update(t, h, u, x, p):
-        for i in range(N_TANK):
-            x[i] = x[N_TANK + i]
+        # The law again, without its outputs, on the inputs sampled at t (the ones the
+        # outputs saw): it commits the tanks that paid for the torques put out. Over the
+        # block's step, as the outputs, not h (the last sample of a run may be shorter).
+        store_tanks(control_sample(u, x, p, p[P_PERIOD], None), x)
