@@ -182,9 +182,6 @@ P = LAYOUT.offsets()
 N_TANK = 6
 L_EL, L_EE, L_EP, L_XL, L_XE, L_STARTED = range(N_TANK)
 
-OUTPUTS = ("tau_master", "tau_slave", "E_locked", "E_shape", "E_coordination", "kappa_c",
-           "kappa_c1", "s_c", "p", "xg_locked", "xg_shape", "c_coordination", "qE", "v_L")
-
 #: dV_L/dt of the guidance field by a central difference over this time [s].
 DT_PROBE = 1e-6
 
