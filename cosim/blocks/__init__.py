@@ -1,8 +1,12 @@
-"""Native blocks. Importing this package registers every library block type."""
+"""Native blocks. Importing this package registers every library block type.
+
+An application's block types are registered by its plugin, loaded the first
+time an unknown type is asked for (see :mod:`cosim.blocks.registry` and
+:mod:`cosim.plugins`).
+"""
 
 from cosim.blocks import (arithmetic, contact, coupling, delay, faults,  # noqa: F401
                           humans, lti, measurement, mechanics, sources)
 from cosim.blocks.registry import BLOCK_TYPES, block_type, register_block
-from cosim.teleop import controller  # noqa: F401,E402  (registers LeeLiController)
 
 __all__ = ["BLOCK_TYPES", "block_type", "register_block"]

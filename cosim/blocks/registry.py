@@ -2,7 +2,10 @@
 
 A type is either a registered name (``Sine``) or an import path of a user's
 own class (``mypackage.models:Gripper``), so a researcher's block is a plain
-Python class that needs no change to this package.
+Python class that needs no change to this package. The library's own blocks
+register when :mod:`cosim.blocks` is imported; an application's register when
+its plugin loads (:mod:`cosim.plugins`), the first time a type is asked for
+that is not known yet.
 """
 
 from __future__ import annotations
@@ -10,19 +13,18 @@ from __future__ import annotations
 import importlib
 
 from cosim.block import Block
-from cosim.errors import CosimError, UnknownBlockType, choices, did_you_mean
+from cosim.errors import UnknownBlockType, choices, did_you_mean
+from cosim.plugins import Registry
 
-BLOCK_TYPES: dict[str, type[Block]] = {}
+#: Block type name -> class.
+BLOCK_TYPES: Registry[type[Block]] = Registry("block type")
 
 
 def register_block(cls: type[Block]) -> type[Block]:
     """Class decorator: make ``cls`` available as ``type: cls.type_name``."""
     if not cls.__dict__.get("type_name"):
         cls.type_name = cls.__name__
-    if cls.type_name in BLOCK_TYPES and BLOCK_TYPES[cls.type_name] is not cls:
-        raise ValueError(f"block type '{cls.type_name}' is registered twice")
-    BLOCK_TYPES[cls.type_name] = cls
-    return cls
+    return BLOCK_TYPES.register(cls.type_name, cls)
 
 
 def block_type(name: str) -> type[Block]:
@@ -31,7 +33,8 @@ def block_type(name: str) -> type[Block]:
     Raises
     ------
     UnknownBlockType
-        With a did-you-mean over the registered names.
+        With a did-you-mean over the registered names, and the plugins that
+        failed to load (one of them may have brought the type).
     """
     if name in BLOCK_TYPES:
         return BLOCK_TYPES[name]
@@ -45,6 +48,7 @@ def block_type(name: str) -> type[Block]:
         if not (isinstance(cls, type) and issubclass(cls, Block)):
             raise UnknownBlockType(f"'{name}' is not a subclass of cosim.Block", None)
         return cls
-    raise UnknownBlockType(f"unknown block type '{name}'",
+    failed = BLOCK_TYPES.plugins.failure_note()
+    raise UnknownBlockType(f"unknown block type '{name}'" + (f"; {failed}" if failed else ""),
                            did_you_mean(name, BLOCK_TYPES)
                            or f"registered types: {choices(BLOCK_TYPES, limit=100)}")
