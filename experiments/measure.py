@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import cosim
-from cosim import kinematics
+from cosim.teleop import kinematics
 
 HERE = Path(__file__).resolve().parent
 CONTACT = ["contact_static", "contact_delay_35ms", "contact_delay_350ms", "model_uncertainty",

@@ -25,8 +25,7 @@ import math
 
 import numpy as np
 
-from cosim import kinematics
-from cosim.teleop import tuning
+from cosim.teleop import kinematics, tuning
 
 #: (key, unit, definition) of every quantity :func:`paper_figures` returns, in order.
 QUANTITIES = (

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from cosim import kinematics
 from cosim.kernel import kernel
+from cosim.teleop import kinematics
 
 
 @kernel

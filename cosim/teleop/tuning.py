@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.teleop.decomposition import decompose, split_forces
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.teleop.pvfc import normalised_field
 
 from ..conftest import ROOT

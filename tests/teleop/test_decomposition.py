@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.teleop.decomposition import decompose
 from cosim.teleop.potential import barrier, joint_potential
 from cosim.teleop.pvfc import normalised_field, pvfc_torque

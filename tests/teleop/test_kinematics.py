@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim import kinematics as kin
+from cosim.teleop import kinematics as kin
 
 MASTER = {"a": 0.0889, "b": 0.0072, "d": 0.0113, "l1": 0.14, "l2": 0.14}
 SLAVE = {"a": 3.74, "b": 0.2095, "d": 0.286, "l1": 0.38, "l2": 0.36}

@@ -1,4 +1,4 @@
-"""Kinematics of the planar two-link arm, shared by every block that needs it.
+"""Kinematics of the planar two-link arm: the teleoperator's master and slave models.
 
 Joint angles q = (q1, q2) [rad] (q2 relative to link 1), link lengths l1, l2 [m].
 The robot FMU (fmus/planar2link) implements the same formulas in C.
