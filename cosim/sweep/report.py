@@ -1,7 +1,7 @@
 """``sweep.html``: one self-contained page of a sweep's headline figures.
 
 Figures are matplotlib ``Figure`` objects on the Agg canvas, embedded as
-base64 PNG (the helpers of :mod:`cosim.energy.report`), with no external
+base64 PNG (the helpers of :mod:`cosim.report.figures`), with no external
 reference:
 
 * one swept axis: each headline figure against the swept value (a line for a
@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cosim.energy.report import _CSS, _figure, _png, fmt
+from cosim.report import fmt
+from cosim.report.figures import png_base64, report_figure
+from cosim.report.html import CSS
 from cosim.sweep.worker import VERDICTS
 
 #: An axis with at most this many distinct values is shown as heatmap cells.
@@ -104,7 +106,7 @@ def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
          else np.array([levels.index(v) for v in frame[axis]], float))
     y = frame[metric].to_numpy(float)
     bad_check = _failed_check(frame, metric)
-    with _figure(figsize=(5.6, 3.8)) as fig:
+    with report_figure(figsize=(5.6, 3.8)) as fig:
         ax = fig.add_subplot()
         order = np.argsort(x[ok], kind="stable")
         xs, ys = x[ok][order], y[ok][order]
@@ -125,7 +127,7 @@ def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
         ax.set(xlabel=axis, ylabel=_UNITS.get(metric.split(":")[0], ""), title=_label(metric))
         ax.title.set_fontsize(10)
         ax.legend(fontsize=8, loc="best")
-        return _png(fig)
+        return png_base64(fig)
 
 
 def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
@@ -153,7 +155,7 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
         value[j, i] = float(np.mean(vals))
     import matplotlib
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="#d9d9d9")
-    with _figure(figsize=(5.6, 4.0)) as fig:
+    with report_figure(figsize=(5.6, 4.0)) as fig:
         ax = fig.add_subplot()
         image = ax.imshow(np.ma.masked_invalid(value), origin="lower", aspect="auto", cmap=cmap)
         finite = value[np.isfinite(value)]
@@ -186,7 +188,7 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
         ax.title.set_fontsize(10)
         if finite.size:
             fig.colorbar(image, ax=ax, shrink=0.9)
-        return _png(fig)
+        return png_base64(fig)
 
 
 def _nan_text(metric: str) -> str:
@@ -208,7 +210,7 @@ def _fig_scatter(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
     ok = (frame["status"] == "ok").to_numpy()
     v = frame[metric].to_numpy(float)
     bad_check = _failed_check(frame, metric)
-    with _figure(figsize=(5.6, 4.0)) as fig:
+    with report_figure(figsize=(5.6, 4.0)) as fig:
         ax = fig.add_subplot()
         shown = ok & np.isfinite(v)
         points = ax.scatter(x[shown], y[shown], c=v[shown], cmap="viridis", s=36,
@@ -229,7 +231,7 @@ def _fig_scatter(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
             ax.set_yticks(range(len(ly)), [fmt(t) for t in ly])
         ax.set(xlabel=ax_x, ylabel=ax_y, title=_label(metric))
         ax.title.set_fontsize(10)
-        return _png(fig)
+        return png_base64(fig)
 
 
 def figures(frame: pd.DataFrame, axes: list[str], continuous: tuple = ()
@@ -314,7 +316,7 @@ def sweep_html(frame: pd.DataFrame, axes: list[str], info: dict) -> str:
         facts.append(f"heatmaps over {axes[0]} x {axes[1]}: mean over "
                      + ", ".join(axes[2:]))
     parts = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-             f"<title>Sweep: {name}</title>", f"<style>{_CSS}{_MORE_CSS}</style>", "</head>",
+             f"<title>Sweep: {name}</title>", f"<style>{CSS}{_MORE_CSS}</style>", "</head>",
              "<body>", f"<h1>Sweep: {name}</h1>"]
     if info.get("interrupted"):
         parts.append('<div class="banner">sweep interrupted (Ctrl-C): points not finished are '

@@ -1,4 +1,5 @@
-"""Reports of the energy audit: report.md, a self-contained report.html, the text summary."""
+"""The teleop application's report: the paper's panels and the paper comparison of a
+LeeLiController block (registered by cosim.teleop.plugin), and the summary of its audit."""
 
 from __future__ import annotations
 
@@ -7,27 +8,15 @@ from pathlib import Path
 
 import pytest
 
-import cosim
-from cosim.energy.report import fmt, markdown_report, summary_text, write_reports
+from cosim.report import fmt, markdown_report, summary_text, write_reports
 from cosim.teleop.paper_figures import KEYS, paper_figures
 
+from ..report.pages import assert_self_contained, images
+from ..report.pages import run_text as _run
+
 ROOT = Path(__file__).resolve().parents[2]
-OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 LEE_LI = ROOT / "diagrams" / "teleop" / "lee_li_contact.yaml"
 
-#: The oscillator with one passivity group (the FMU mass alone: passive, PASS).
-OSC_GROUPS = f"""
-include: {OSCILLATOR}
-audit:
-  groups:
-    mass: {{blocks: [plant]}}
-"""
-#: The oscillator with the mass made massless at 0.3 s: the FMU fails there.
-OSC_FAULT = f"""
-include: {OSCILLATOR}
-events:
-  - {{at: 0.3, block: plant, parameter: m, value: 0.0}}
-"""
 #: The teleoperator (its own groups: energetic and controller passivity, which pass)
 #: with one more that fails: the controller's supply without rho and without storage.
 LEE_LI_GROUPS = f"""
@@ -60,18 +49,6 @@ LEE_LI_PARAMETERS = {"rho": 15.0, "master_model": (0.0889, 0.0072, 0.0113, 0.14,
 LEE_LI_PANELS = 5
 
 
-def _run(tmp_path_factory, name: str, text: str, **overrides):
-    path = tmp_path_factory.mktemp("diagrams") / f"{name}.yaml"
-    path.write_text(text)
-    result = cosim.load(path, overrides=overrides or None).run()
-    return result, result.audit(), result.run_info()
-
-
-@pytest.fixture(scope="module")
-def oscillator(tmp_path_factory):
-    return _run(tmp_path_factory, "oscillator", OSC_GROUPS)
-
-
 @pytest.fixture(scope="module")
 def teleop(tmp_path_factory):
     return _run(tmp_path_factory, "lee_li", LEE_LI_GROUPS, **{"time.stop": 1.0})
@@ -89,45 +66,6 @@ def teleop_reports(teleop, tmp_path_factory):
     directory = tmp_path_factory.mktemp("teleop-report")
     paths = write_reports(directory, audit, result.df, run, parameters={"rho": 15.0})
     return directory, paths
-
-
-def assert_self_contained(page: str) -> None:
-    sources = re.findall(r'src="([^"]*)"', page)
-    assert all(s.startswith("data:image/png;base64,") for s in sources), \
-        [s[:40] for s in sources if not s.startswith("data:")]
-    text = re.sub(r'data:image/png;base64,[A-Za-z0-9+/=]*', "data:", page)
-    for needle in ("http", "<link", "<script", "url(", "@import", "src='"):
-        assert needle not in text, needle
-
-
-def images(page: str) -> int:
-    return len(re.findall(r"<img\b", page))
-
-
-def test_fmt_is_four_significant_digits():
-    assert fmt(0.000457321) == "0.0004573" and fmt(-1234567.0) == "-1.235e+06"
-    assert fmt(None) == "n/a" and fmt(-0.0) == "0"
-
-
-def test_oscillator_reports(oscillator, tmp_path):
-    result, audit, run = oscillator
-    paths = write_reports(tmp_path / "out", audit, result.df, run)
-    assert paths == [tmp_path / "out" / "report.md", tmp_path / "out" / "report.html"]
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.html",
-                                                                     "report.md"]
-    page = paths[1].read_text()
-    assert_self_contained(page)
-    assert images(page) == 3                 # ports, bond residuals, group "mass"
-    assert '<td class="pass">PASS</td>' in page and "run incomplete" not in page
-    md = paths[0].read_text()
-    assert md.startswith("# Energy report: oscillator")
-    assert "| mass | passivity | PASS |" in md
-    for name, bond in audit["bonds"].items():
-        assert name in md
-        coupling = bond["checks"]["coupling"]
-        assert f"| {fmt(bond['residual_J'])} | {fmt(coupling['fraction_of_net'])} |" in md
-    for name, port in audit["ports"].items():
-        assert f"| {name} |" in md and fmt(port["energy_J"]) in md
 
 
 def test_teleop_reports_have_the_papers_panels(teleop, teleop_reports):
@@ -191,23 +129,6 @@ def test_summary_text_lists_every_check_port_bond_and_block(teleop):
         assert f"balance residual {fmt(block['balance_residual_J'])} J" in text
     assert "FAILED: bare_controller.passivity" in text
     assert text.splitlines()[-1] == "status: ok" and "INCOMPLETE" not in text
-
-
-def test_an_incomplete_run_says_so_in_both_reports(tmp_path_factory, tmp_path):
-    result, audit, run = _run(tmp_path_factory, "fault", OSC_FAULT)
-    assert run["status"] == "failed" and 0 < len(result.df) < 2001
-    md_path, html_path = write_reports(tmp_path, audit, result.df, run)
-    page = html_path.read_text()
-    assert_self_contained(page)
-    banner = re.search(r'<div class="banner">run incomplete: ([^<]*)</div>', page)
-    assert banner and "fMI2DoStep".lower() in banner.group(1).lower()
-    assert images(page) == 2                 # the recorded part: ports, bond residuals
-    md = md_path.read_text()
-    first = run["error"].splitlines()[0]
-    assert f"> **RUN INCOMPLETE: {first}**" in md and run["error"].rstrip() in md
-    text = summary_text(audit, run).splitlines()
-    assert text[1] == f"RUN INCOMPLETE: failed: {first}"
-    assert text[-1] == "status: failed"
 
 
 def _table(md: str, title: str) -> dict:

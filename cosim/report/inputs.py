@@ -1,0 +1,125 @@
+"""What a report is made from: the audit, the recording, ``run.json``, and what the diagram said.
+
+:class:`ReportInputs` carries them to every part of the report, the block
+reports of applications (:mod:`cosim.report.blocks`) included, and computes
+once, when first asked, what several parts need: the audit's time series and
+the diagram's ``paper:`` section and block parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from cosim.diagram.load import load
+from cosim.energy.audit import audit as compute_audit
+from cosim.energy.spec import AuditSpec
+
+
+@dataclass
+class DiagramContext:
+    """What the run's diagram said beyond what the run needs.
+
+    Attributes
+    ----------
+    paper : dict or None
+        The diagram's ``paper:`` section (what the paper it reproduces reports).
+    parameters : dict
+        Block name -> the block's parameters as the YAML gave them.
+    notes : list of str
+        Where these could not be read as they were at the run, and why.
+    """
+
+    paper: dict | None
+    parameters: dict
+    notes: list = field(default_factory=list)
+
+
+def diagram_context(run: dict) -> DiagramContext:
+    """The ``paper:`` section and the blocks' parameters of the run's diagram.
+
+    From ``run.json`` when it carries ``paper`` / ``parameters``; else from the
+    diagram file, loaded again (YAML, includes, the run's overrides: no plan, no
+    FMU), with a note when it is gone, unreadable or changed since the run.
+    """
+    context = DiagramContext(run.get("paper"), dict(run.get("parameters") or {}))
+    if "paper" in run and "parameters" in run:
+        return context
+    source = run.get("diagram")
+    if not source:
+        return context
+    if not Path(source).exists():
+        context.notes.append(f"the diagram file {source} is gone: no paper section read")
+        return context
+    try:
+        diagram = load(source, run.get("overrides") or None)
+    except Exception as error:   # a report is written whatever the file now holds
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        context.notes.append(f"the diagram {source} could not be read again ({first}): "
+                             "no paper section read")
+        return context
+    data = diagram.doc.data
+    if "paper" not in run:
+        context.paper = data.get("paper")
+    if "parameters" not in run:
+        context.parameters = {name: dict(b.get("parameters") or {})
+                              for name, b in (data.get("blocks") or {}).items()
+                              if isinstance(b, dict)}
+    if run.get("diagram_sha256") and diagram.digest() != run["diagram_sha256"]:
+        context.notes.append(f"the diagram {source} changed since the run: its paper "
+                             "section and parameters are read as they are now")
+    return context
+
+
+@dataclass
+class ReportInputs:
+    """Everything one report is made from.
+
+    Attributes
+    ----------
+    audit : dict
+        :func:`cosim.energy.audit.audit` of the run (with or without ``"series"``).
+    df : pandas.DataFrame or None
+        The recorded time series (``time`` [s] first); None: tables only.
+    run : dict
+        The content of ``run.json`` (:meth:`cosim.result.Recording.run_info`).
+    options : dict
+        Values given to the report that override the diagram's for the block
+        reports (e.g. a power scaling ``{"rho": 15.0}``).
+    """
+
+    audit: dict
+    df: object
+    run: dict
+    options: dict = field(default_factory=dict)
+
+    @property
+    def recorded(self) -> bool:
+        """At least two samples were recorded: enough for time-series figures and findings."""
+        return self.df is not None and len(self.df) >= 2
+
+    @cached_property
+    def series(self) -> dict:
+        """The audit's time series (``time`` [s], ``port:NAME``, ``group:NAME`` ... [J]).
+
+        Recomputed from the recording and ``run["audit_spec"]`` when the audit
+        dict lacks them (as read from ``audit.json``).
+        """
+        series = self.audit.get("series")
+        if series is not None and "time" in series:
+            return series
+        spec = self.run.get("audit_spec")
+        df = self.df
+        if spec is None or not self.recorded:
+            return {"time": np.asarray(df["time"]) if df is not None else np.zeros(0)}
+        return compute_audit(np.asarray(df["time"], dtype=float),
+                             lambda c: np.asarray(df[c], dtype=float),
+                             AuditSpec.from_dict(spec))["series"]
+
+    @cached_property
+    def diagram(self) -> DiagramContext:
+        """The diagram's ``paper:`` section and block parameters (:func:`diagram_context`)."""
+        return diagram_context(self.run)

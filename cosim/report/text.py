@@ -1,0 +1,123 @@
+"""The plain-text summary of an audit (what ``cosim audit`` prints) and ``report.md``."""
+
+from __future__ import annotations
+
+from cosim.report.blocks import Finding, Section, findings
+from cosim.report.content import (AUDIT_SECTIONS, audit_tables, check_rows, diagram_name, fmt,
+                                  incomplete, run_facts, warning_lines)
+from cosim.report.inputs import ReportInputs
+
+
+def summary_text(audit: dict, run: dict) -> str:
+    """The plain-text summary of an audit (what ``cosim audit DIR`` prints).
+
+    One line per group check (PASS/FAIL, margin [J], time of the minimum,
+    number of violation intervals), per port (sampled energy into the block
+    [J]), per bond (energy the coupling created [J], its share of the net
+    transfer, the coupling check), per block balance (residual [J], share of
+    the energy through, the balance check), a warning with its cure for every
+    failed coupling or balance check, then the run status.
+    """
+    lines = [f"energy audit of {diagram_name(run)}"
+             + (f" ({run['diagram']})" if run.get("diagram") else "")]
+    problem = incomplete(run)
+    if problem:   # an error may span lines (what an FMU logged): continuation indented
+        lines.append("RUN INCOMPLETE: " + problem.rstrip().replace("\n", "\n    "))
+    rows = check_rows(audit)
+    if rows:
+        width = max(len(f"{r['group']}.{r['check']}") for r in rows)
+        for r in rows:
+            n = len(r["violations"])
+            lines.append(f"check {r['group'] + '.' + r['check']:<{width}}  "
+                         f"{'PASS' if r['passed'] else 'FAIL'}  margin {fmt(r['margin_J'])} J"
+                         f"  min at t = {fmt(r['t_min_s'])} s  "
+                         f"{n} violation interval{'' if n == 1 else 's'}")
+    else:
+        lines.append("check (none: the diagram declares no audit.groups)")
+    ports = audit.get("ports", {})
+    width = max((len(p) for p in ports), default=0)
+    for name, p in ports.items():
+        lines.append(f"port  energy into {name:<{width}}  {fmt(p['energy_J'])} J")
+    bonds = audit.get("bonds", {})
+    width = max((len(b) for b in bonds), default=0)
+    for name, b in bonds.items():
+        c = b.get("checks", {}).get("coupling")
+        verdict = f"  coupling {'PASS' if c['passed'] else 'FAIL'}" if c else ""
+        net = f" ({fmt(100 * c['fraction_of_net'])} % of net {fmt(b['net_J'])} J)" if c else ""
+        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{verdict}")
+    blocks = audit.get("blocks", {})
+    width = max((len(b) for b in blocks), default=0)
+    for name, b in blocks.items():
+        c = b.get("checks", {}).get("balance")
+        verdict = f"  balance {'PASS' if c['passed'] else 'FAIL'}" if c else ""
+        lines.append(f"block {name:<{width}}  balance residual {fmt(b['balance_residual_J'])} J"
+                     f"  ({fmt(100 * b['balance_fraction'])} % of through){verdict}")
+    lines += [f"warning: {w}" for w in warning_lines(audit)]
+    summary = audit.get("summary", {})
+    failed = summary.get("failed", [])
+    count = summary.get("checks", len(rows))
+    lines.append(f"checks: {count}, " + (f"FAILED: {', '.join(failed)}" if failed
+                                          else "all passed" if count else "none to pass"))
+    warned = summary.get("warnings", [])
+    if warned:
+        lines.append(f"coupling and balance checks failed: {', '.join(warned)}")
+    lines.append(f"status: {run.get('status', 'ok')}")
+    return "\n".join(lines) + "\n"
+
+
+def markdown_table(header: list, rows: list) -> list[str]:
+    """The lines of a Markdown table (``|`` in a cell escaped)."""
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+    return out
+
+
+def _section_markdown(section: Section) -> list[str]:
+    out = [f"## {section.title}", ""]
+    out += [f"- {n}" for n in section.notes] + [""]
+    return out + markdown_table(section.header, section.rows) + [""]
+
+
+def render_markdown(inputs: ReportInputs, found: list[Finding]) -> str:
+    """``report.md`` of ``inputs``, with the sections of the block reports ``found``."""
+    audit, run = inputs.audit, inputs.run
+    out = [f"# Energy report: {diagram_name(run)}", ""]
+    problem = incomplete(run)
+    if problem:
+        error = (run.get("error") or problem).rstrip()
+        first, _, rest = error.partition("\n")
+        out += [f"> **RUN INCOMPLETE: {first}**", ">",
+                f"> status `{run.get('status')}`: the audit covers only what was recorded.", ""]
+        if rest:
+            out += ["```text", error, "```", ""]
+    out += [f"**Status:** {run.get('status', 'ok')}", ""]
+    out += [f"- {fact}" for fact in run_facts(run)] + [""]
+    tables = audit_tables(audit)
+    for key, title, note, empty in AUDIT_SECTIONS:
+        header, rows = tables[key]
+        out += [f"## {title}", "", note, ""]
+        if not rows:
+            out += [empty, ""]
+            continue
+        out += markdown_table(header, rows) + [""]
+        if key == "checks":
+            for r in check_rows(audit):
+                if r["violations"]:
+                    shown = ", ".join(f"[{fmt(a)}, {fmt(b)}] s" for a, b in r["violations"][:10])
+                    more = len(r["violations"]) - 10
+                    out += [f"Violations of {r['group']}.{r['check']}: {shown}"
+                            + (f" and {more} more" if more > 0 else ""), ""]
+    for finding in found:
+        for section in finding.sections(inputs):
+            out += _section_markdown(section)
+    out += ["## Summary", "", "```text", summary_text(audit, run).rstrip("\n"), "```", ""]
+    return "\n".join(out)
+
+
+def markdown_report(audit: dict, run: dict, df=None, parameters: dict | None = None) -> str:
+    """The content of ``report.md``; with ``df``, also the sections of the block reports.
+
+    Parameters are those of :func:`cosim.report.write_reports` (``df`` optional).
+    """
+    inputs = ReportInputs(audit, df, run, dict(parameters or {}))
+    return render_markdown(inputs, findings(inputs))

@@ -1,0 +1,169 @@
+"""The paper comparison of a ``LeeLiController`` block: its run's headline figures beside the paper's.
+
+For every controller of a run, the report of the teleop application
+(:mod:`cosim.teleop.plugin`) carries a section: the quantities of
+:func:`cosim.teleop.paper_figures.paper_figures` measured on the run beside
+what the paper reports, from the diagram's ``paper:`` section
+(:mod:`cosim.diagram.schema`; "n/a" where it states nothing, and no paper column
+without the section). The section and the controller's parameters are taken
+from ``run.json`` (keys ``paper`` and ``parameters``) when it carries them, else
+from the diagram file read again with the run's overrides (a note says so when
+the file changed since the run: :attr:`cosim.report.inputs.ReportInputs.diagram`).
+"""
+
+from __future__ import annotations
+
+from cosim.report import ReportInputs, Section, fmt
+from cosim.teleop.controller import LeeLiController
+from cosim.teleop.paper_figures import QUANTITIES, paper_figures
+
+#: Keys of a diagram's ``paper:`` section passed on to paper_figures as they are.
+_PAPER_OPTIONS = ("contact_end", "after", "window_s", "threshold_fraction", "threshold_min_N")
+#: The controller parameters the comparison uses.
+_CONTROLLER_PARAMETERS = ("rho", "master_model", "slave_model", "D_max")
+#: Intervals shown per cell before "and N more".
+_SHOWN_INTERVALS = 6
+
+
+def _controller_parameters(given: dict) -> dict:
+    """rho and the models of a Lee & Li controller: the diagram's values over its defaults."""
+    out = {p.name: p.default for p in LeeLiController.parameters
+           if p.name in _CONTROLLER_PARAMETERS}
+    out.update({k: v for k, v in (given or {}).items() if k in _CONTROLLER_PARAMETERS})
+    return out
+
+
+def paper_comparison(controller: str, inputs: ReportInputs) -> dict:
+    """A controller's paper figures and what the paper claims about them.
+
+    Parameters
+    ----------
+    controller : str
+        The ``LeeLiController`` block.
+    inputs : ReportInputs
+        The run; ``inputs.options["rho"]``, when given, overrides the controller's rho.
+
+    Returns
+    -------
+    dict
+        ``{"ours": paper_figures(...), "paper": the diagram's paper section (None
+        without one, or when it is about another controller), "claims": dict,
+        "notes": [str]}``.
+    """
+    context = inputs.diagram
+    paper = context.paper if isinstance(context.paper, dict) else None
+    mine = paper if paper and paper.get("controller", controller) == controller else None
+    given = _controller_parameters(context.parameters.get(controller, {}))
+    if inputs.options.get("rho") is not None:
+        given["rho"] = float(inputs.options["rho"])
+    # the controller's models (its parameters over its defaults) give the link lengths
+    options = {k: mine[k] for k in _PAPER_OPTIONS if mine and mine.get(k) is not None}
+    ours = paper_figures(inputs.df, controller, run=inputs.run, parameters=given, **options)
+    return {"ours": ours, "paper": mine, "claims": dict((mine or {}).get("claims") or {}),
+            "notes": list(context.notes)}
+
+
+def _intervals_text(value: list) -> str:
+    if not value:
+        return "never"
+    shown = ", ".join(f"[{fmt(a)}, {fmt(b)}]" for a, b in value[:_SHOWN_INTERVALS])
+    more = len(value) - _SHOWN_INTERVALS
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
+def _is_intervals(value) -> bool:
+    return (isinstance(value, (list, tuple))
+            and all(isinstance(v, (list, tuple)) and len(v) == 2 for v in value))
+
+
+def ours_text(key: str, value, basis: dict) -> str:
+    """A measured quantity as a table cell."""
+    if value is None:
+        why = basis.get("unavailable", {}).get(key)
+        if why:
+            return f"n/a ({why})"
+        return "never" if key.endswith("_empty_s") else "n/a"
+    if key in ("unstable_s", "p_off_s"):
+        return _intervals_text(value)
+    if isinstance(value, (list, tuple)):
+        return ", ".join(fmt(v) for v in value)
+    return fmt(value)
+
+
+def claim_text(value) -> str:
+    """What the paper says, as a table cell: "n/a" when it says nothing."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, str):
+        return value
+    if _is_intervals(value):
+        return _intervals_text(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(fmt(v) for v in value) + "]"
+    return fmt(value)
+
+
+_UNITS = {"s": "s", "deg": "deg (link 1, link 2)", "-": "-"}
+
+
+def comparison_table(entry: dict) -> tuple[list, list]:
+    """(header, rows) of one controller's paper comparison: ours | the paper's."""
+    ours, claims = entry["ours"], entry["claims"]
+    with_paper = entry["paper"] is not None
+    figure = (entry["paper"] or {}).get("figure")
+    header = ["quantity", "unit", "ours"] + (
+        [f"paper ({figure})" if figure else "paper"] if with_paper else []) + ["definition"]
+    rows = []
+    for key, unit, definition in QUANTITIES:
+        row = [key, _UNITS.get(unit, unit), ours_text(key, ours.get(key), ours["basis"])]
+        if with_paper:
+            row.append(claim_text(claims.get(key)))
+        rows.append(row + [definition])
+    return header, rows
+
+
+def comparison_caption(controller: str, entry: dict) -> str:
+    paper = entry["paper"]
+    if paper is None:
+        return (f"Paper comparison, {controller}: ours only (the diagram has no paper: "
+                "section)")
+    figure = paper.get("figure")
+    return f"Paper comparison, {controller}: ours vs the paper's {figure or '(figure not named)'}"
+
+
+def comparison_notes(entry: dict) -> list[str]:
+    """What the measured values rest on: windows, threshold, rho, links, caveats."""
+    b = entry["ours"]["basis"]
+    notes = []
+    if "contact_start_s" in b:
+        notes.append(f"contact phase {fmt(b['contact_start_s'])} to {fmt(b['contact_end_s'])} s "
+                     f"(start: |f_slave| > {fmt(b['contact_N'])} N; end: "
+                     f"{b['contact_end_from']}); settled window from {fmt(b['after_s'])} s; "
+                     f"final window {fmt(b['final_window_s'][0])} to "
+                     f"{fmt(b['final_window_s'][1])} s")
+        notes.append(f"unstable: peak-to-peak of |f_slave| over {fmt(b['window_s'])} s above "
+                     f"{fmt(b.get('threshold_N'))} N (median over the contact phase "
+                     f"{fmt(b.get('median_N'))} N)")
+    notes.append(f"forces: master {', '.join(b['master_force'])}, slave "
+                 f"{', '.join(b['slave_force'])}")
+    if b.get("rho") is not None:
+        notes.append(f"prediction: rho = {fmt(b['rho'])} ({b['rho_from']}), links master "
+                     f"{', '.join(fmt(v) for v in b['master_links'] or ())} m, slave "
+                     f"{', '.join(fmt(v) for v in b['slave_links'] or ())} m "
+                     f"({b['links_from']})")
+    if b.get("D_max") is not None:
+        notes.append(f"region C: D_max = {fmt(b['D_max'])} N m "
+                     + ("bounds" if b["D_max_bounds_F_E"] else "does NOT bound")
+                     + f" the largest |F_E| of the run, {fmt(entry['ours']['F_E_max_Nm'])} N m "
+                     "(assumption (40))")
+    paper = entry["paper"] or {}
+    if paper.get("description"):
+        notes.append(f"paper: {paper['description']}")
+    return notes + entry["notes"]
+
+
+
+def comparison_sections(controller: str, inputs: ReportInputs, entry: dict) -> list[Section]:
+    """The report section of a controller's :func:`paper_comparison` ``entry``."""
+    header, rows = comparison_table(entry)
+    return [Section(comparison_caption(controller, entry), comparison_notes(entry), header, rows)]
