@@ -24,9 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cosim.blocks.registry import block_type
 from cosim.diagram.load import _resolve_includes, load_doc
 from cosim.diagram.located import LocatedDoc, read_yaml, relative_to_source
-from cosim.errors import CosimError, DiagramError, Location, Problem
+from cosim.errors import CosimError, DiagramError, Location, Problem, did_you_mean
+from cosim.fmu.build import resolve_fmu
 from cosim.pipeline import Simulation
 from cosim.sweep.points import Point, check_range
 from cosim.sweep.worker import Task
@@ -97,7 +99,6 @@ def _check_section(doc: LocatedDoc) -> dict:
         raise DiagramError(problems)
     for key in data:
         if key not in SWEEP_KEYS:
-            from cosim.errors import did_you_mean
             bad(f"unknown key '{key}' in the sweep section", (key,),
                 did_you_mean(key, SWEEP_KEYS) or f"allowed keys: {', '.join(SWEEP_KEYS)}")
     grid = data.get("grid", {}) or {}
@@ -153,7 +154,6 @@ def _with_point(p: Problem, point: Point) -> Problem:
 
 def _file_parameters(diagram) -> list[tuple[tuple, Path]]:
     """(YAML path, absolute file) of every native block parameter of kind ``path``."""
-    from cosim.blocks.registry import block_type
     out = []
     for spec in diagram.blocks:
         if spec.fmu is not None or not spec.type:
@@ -201,7 +201,6 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
     DiagramError
         With every problem of every point, each naming its point.
     """
-    from cosim.fmu.build import resolve_fmu
     if validate not in ("all", "first"):
         raise ValueError(f"validate must be 'all' or 'first', got {validate!r}")
     blobs: dict[str, Blob] = {}

@@ -29,7 +29,7 @@ import pandas as pd
 from cosim.report import fmt
 from cosim.report.figures import png_base64, report_figure
 from cosim.report.html import CSS
-from cosim.sweep.worker import VERDICTS
+from cosim.sweep.headline import VERDICTS, block_figures, headline_figures
 
 #: An axis with at most this many distinct values is shown as heatmap cells.
 MAX_LEVELS = 16
@@ -42,37 +42,31 @@ td.ok { color: #1b5e20; font-weight: bold; }
 td.bad { color: #b71c1c; font-weight: bold; white-space: pre-wrap; max-width: 420px; }
 """
 
-_UNITS = {"margin_J": "J", "residual_J": "J", "qE_max_deg": "deg", "locked_empty_s": "s",
-          "shape_empty_s": "s", "wall_time_s": "s"}
-
-_MEANING = {
-    "margin_J": "passivity margin min(supply + initial storage)",
-    "residual_J": "bond residual (energy created by the sampled coupling)",
-    "qE_max_deg": "max |coordination error qE|",
-    "locked_empty_s": "time the locked flywheel empties (< 1e-3 J)",
-    "shape_empty_s": "time the shape flywheel empties (< 1e-3 J)",
-    "wall_time_s": "wall time per run (worker)",
-}
-
-
 def metrics(frame: pd.DataFrame) -> list[str]:
-    """The columns plotted: the audit's margins and residuals, the controller's, wall time."""
+    """The columns plotted: the audit's margins and residuals, the block types'
+    figures (:mod:`cosim.sweep.headline`), wall time."""
+    blocks = block_figures()
     cols = [c for c in frame.columns if c.startswith(("margin_J:", "residual_J:"))]
-    cols += [c for c in frame.columns if c.split(":")[0] in
-             ("qE_max_deg", "locked_empty_s", "shape_empty_s")]
+    cols += [c for c in frame.columns if c.split(":")[0] in blocks]
     return cols + (["wall_time_s"] if "wall_time_s" in frame.columns else [])
+
+
+def _unit(metric: str) -> str:
+    figure = headline_figures().get(metric.split(":")[0])
+    return figure.unit if figure else ""
 
 
 def _label(metric: str) -> str:
     """The plot title: the column and its unit."""
-    unit = _UNITS.get(metric.split(":")[0], "")
+    unit = _unit(metric)
     return metric + (f" [{unit}]" if unit else "")
 
 
 def _caption(metric: str) -> str:
     """The figure caption: what the column means."""
     base, _, what = metric.partition(":")
-    return f"{_MEANING.get(base, base)}{': ' + what if what else ''}"
+    figure = headline_figures().get(base)
+    return f"{figure.meaning if figure else base}{': ' + what if what else ''}"
 
 
 def _numeric(series: pd.Series) -> bool:
@@ -124,7 +118,7 @@ def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
             ax.axhline(0.0, color="0.3", lw=0.8)
         if not numeric:
             ax.set_xticks(range(len(levels)), [fmt(v) for v in levels])
-        ax.set(xlabel=axis, ylabel=_UNITS.get(metric.split(":")[0], ""), title=_label(metric))
+        ax.set(xlabel=axis, ylabel=_unit(metric), title=_label(metric))
         ax.title.set_fontsize(10)
         ax.legend(fontsize=8, loc="best")
         return png_base64(fig)
@@ -153,6 +147,7 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
             cells.setdefault((j, i), []).append(float(y_all[k]))
     for (j, i), vals in cells.items():
         value[j, i] = float(np.mean(vals))
+    # deferred with matplotlib itself (see cosim.report.figures.report_figure)
     import matplotlib
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="#d9d9d9")
     with report_figure(figsize=(5.6, 4.0)) as fig:
@@ -192,8 +187,18 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
 
 
 def _nan_text(metric: str) -> str:
-    """What a NaN of a finished run means."""
-    return "never" if metric.split(":")[0] in ("locked_empty_s", "shape_empty_s") else "n/a"
+    """What a NaN of a finished run means: "never" for a time that never came, else "n/a"."""
+    figure = headline_figures().get(metric.split(":")[0])
+    return "never" if figure and figure.never else "n/a"
+
+
+def _nan_note(frame: pd.DataFrame) -> str:
+    """What "never" and "n/a" mean in the table of ``frame``."""
+    figures = headline_figures()
+    nevers = [figures[base].never for base in dict.fromkeys(c.split(":")[0] for c in frame.columns)
+              if base in figures and figures[base].never]
+    return "; ".join([f"never: {n}" for n in dict.fromkeys(nevers)]
+                     + ["n/a: the run did not finish (its status says why)"]) + "."
 
 
 def _fig_scatter(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
@@ -333,7 +338,6 @@ def sweep_html(frame: pd.DataFrame, axes: list[str], info: dict) -> str:
                      f'<img alt="{html.escape(title)}" src="data:image/png;base64,{png}">'
                      "</figure>")
     parts.append("</div>")
-    parts += ["<h2>Points</h2>", ('<p class="note">never: the flywheel never emptied; n/a: the '
-                                  "run did not finish (its status says why).</p>"),
+    parts += ["<h2>Points</h2>", f'<p class="note">{html.escape(_nan_note(frame))}</p>',
               f'<div class="wide">{_table(frame)}</div>', "</body>", "</html>", ""]
     return "\n".join(parts)

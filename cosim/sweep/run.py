@@ -21,12 +21,15 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from tqdm import tqdm
 
 from cosim.errors import CosimError, SweepError
 from cosim.files import atomic_path
 from cosim.sweep.experiment import build_tasks, read_experiment
+from cosim.sweep.headline import VERDICTS
 from cosim.sweep.points import Point, make_points
-from cosim.sweep.worker import VERDICTS, abort_running, run_point
+from cosim.sweep.report import sweep_html
+from cosim.sweep.worker import abort_running, run_point
 
 #: Status of a point that had not finished when the sweep was interrupted.
 INTERRUPTED = "interrupted"
@@ -39,6 +42,8 @@ FIXED = ("seed", "status", "wall_time_s")
 
 
 def _distributed():
+    # Dask distributed is imported when a sweep runs, not with the package: it is
+    # heavy, and loading or validating an experiment does not need it.
     try:
         import distributed
     except ImportError:  # pragma: no cover - depends on the installation
@@ -181,8 +186,8 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
         "interrupted" for points not finished after Ctrl-C), ``wall_time_s``
         and the headline figures (``passed:<group>.<check>``,
         ``margin_J:<group>.<check>``, ``residual_J:<bond>``, ``coupling_passed:<bond>``,
-        ``qE_max_deg``,
-        ``locked_empty_s``, ``shape_empty_s``; NaN where a run did not finish).
+        and those of the block types that register some, see
+        :mod:`cosim.sweep.headline`; NaN where a run did not finish).
         ``df.attrs`` holds ``experiment``, ``interrupted`` and ``wall_time_s``.
 
     Raises
@@ -275,7 +280,6 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
         index[key] = task.index
     bar = None
     if progress and sys.stderr.isatty():
-        from tqdm import tqdm
         bar = tqdm(total=len(futures), unit="run", desc="sweep", file=sys.stderr,
                    leave=True, mininterval=0.25)
     try:
@@ -324,7 +328,6 @@ def _outcome(future, index: int) -> dict:
 
 def write_results(out: Path, frame: pd.DataFrame, axes: list[str], info: dict) -> list[Path]:
     """Write ``sweep.parquet``, ``sweep.html`` and ``sweep.json`` into ``out``, each atomically."""
-    from cosim.sweep.report import sweep_html
     out = Path(out)
     page = sweep_html(frame, axes, info)
     paths = [out / "sweep.parquet", out / "sweep.html", out / "sweep.json"]

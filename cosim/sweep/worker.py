@@ -16,42 +16,37 @@ the simulating thread with ``PyThreadState_SetAsyncExc``: :class:`RunTimeout`
 once ``timeout_s`` has passed, or :class:`RunAborted` when the client, after
 Ctrl-C, calls :func:`abort_running` on every worker. Both are
 ``BaseException`` subclasses, so no ``except Exception`` in the loop or in a
-block swallows them. The exception arrives at the next Python bytecode; the
-loop is Python calling into blocks and FMUs once per block and step, so the
-run stops within one FMU call; the plan is then closed (FMU instances freed)
-and the worker takes the next point. The exception is re-sent every
-:data:`RESEND_S` seconds until seen (a bare ``except:`` somewhere could
-swallow one) and withdrawn when the run ends in time. Limitation: a single
-FMU call that never returns (an FMU stuck in C) cannot be interrupted this
-way: that worker stays busy (with the embedded cluster, closing it at the end
-kills the process; an external worker must be restarted).
+block swallows them. The exception arrives at the next Python bytecode the
+simulating thread runs. The Python loop calls into blocks and FMUs from Python,
+once per block and step, so it stops within one block or FMU call. The compiled
+loop returns to Python only between chunks: at each timed event and every
+:data:`~cosim.engine.runtime.CHECK_EVERY` (8192) recorded rows, so it stops at
+the end of the chunk it is in (typically milliseconds; longer with slow FMUs or
+``record.every`` > 1). The plan is then closed (FMU instances freed) and the worker takes
+the next point. The exception is re-sent every :data:`RESEND_S` seconds until
+seen (a bare ``except:`` somewhere could swallow one) and withdrawn when the
+run ends in time. Limitation: a single FMU call that never returns (an FMU
+stuck in C) cannot be interrupted this way: that worker stays busy (with the
+embedded cluster, closing it at the end kills the process; an external worker
+must be restarted).
 """
 
 from __future__ import annotations
 
 import atexit
 import ctypes
-import math
 import os
 import shutil
+import signal
 import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from cosim.errors import RunAborted, RunTimeout
-
-#: Prefixes of the headline figures that are verdicts (True/False), not numbers.
-VERDICTS = ("passed:", "coupling_passed:")
-
-#: Block type whose headline figures (qE_max_deg, locked/shape_empty_s) rows carry.
-CONTROLLER_TYPE = "LeeLiController"
-
-#: A flywheel counts as empty below this energy [J].
-EMPTY_J = 1e-3
+from cosim.pipeline import Simulation
+from cosim.sweep.headline import headline
 
 #: Seconds between two attempts to interrupt a run past its deadline.
 RESEND_S = 1.0
@@ -99,7 +94,6 @@ def dask_setup(worker) -> None:
     client stop the runs (:func:`abort_running`) and close the cluster itself,
     so the rows finished are kept and no worker prints a traceback.
     """
-    import signal
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -219,7 +213,8 @@ def abort_running(sweep: str) -> int:
     """Interrupt every run of sweep ``sweep`` in this process; how many there were.
 
     The client calls it on every worker (``client.run``) after Ctrl-C, so that
-    the runs being computed stop within one FMU call and the workers are free.
+    the runs being computed stop (see the module's description for how soon)
+    and the workers are free.
     """
     _ABORTED.add(sweep)     # a task of it starting from now on stops at once
     guards = [g for g in list(_ACTIVE.values()) if g.sweep == sweep]
@@ -266,7 +261,8 @@ def run_point(task: Task, blobs: dict) -> dict:
     dict
         ``index``, ``status`` ("ok" or the failure text), ``wall_time_s`` (the
         worker's time for the point: plan, run, audit), the headline figures
-        (see :func:`headline`), and ``series`` (a DataFrame, or None).
+        (see :func:`cosim.sweep.headline.headline`), and ``series`` (a
+        DataFrame, or None).
     """
     t0 = time.perf_counter()
     out: dict = {"index": task.index, "status": "ok", "series": None}
@@ -287,8 +283,6 @@ def run_point(task: Task, blobs: dict) -> dict:
 
 
 def _run(task: Task, blobs: dict, out: dict) -> dict:
-    from cosim.pipeline import Simulation
-
     doc = task.doc
     for where, sha, name in task.files:
         _set(doc.data, tuple(where), str(materialize(sha, name, blobs[sha])))
@@ -307,49 +301,3 @@ def _run(task: Task, blobs: dict, out: dict) -> dict:
         figures["series"] = result.df
     return figures
 
-
-def headline(result) -> dict:
-    """The headline figures of a finished run.
-
-    ``passed:<group>.<check>`` and ``margin_J:<group>.<check>`` for every
-    group check, ``residual_J:<bond>`` (the energy the coupling created [J]) and
-    ``coupling_passed:<bond>`` (its coupling check) for every bond, and for a
-    ``LeeLiController`` block: ``qE_max_deg`` (max |qE| over both joints [deg]),
-    ``locked_empty_s`` and ``shape_empty_s`` (the first time E_locked, E_shape
-    fall below 1e-3 J; NaN if never). With several controllers these three are
-    suffixed ``:<block>``. The audit ones are missing if the run was recorded
-    with ``record.every`` > 1; the controller ones are NaN for signals not
-    recorded.
-    """
-    row: dict = {}
-    try:
-        audit = result.audit()
-    except ValueError:
-        audit = None
-    if audit is not None:
-        for group, g in audit["groups"].items():
-            for check, c in g["checks"].items():
-                row[f"passed:{group}.{check}"] = bool(c["passed"])
-                row[f"margin_J:{group}.{check}"] = float(c["margin_J"])
-        for bond, b in audit["bonds"].items():
-            row[f"residual_J:{bond}"] = float(b["residual_J"])
-            if "checks" in b:
-                row[f"coupling_passed:{bond}"] = bool(b["checks"]["coupling"]["passed"])
-    controllers = [name for name, kind in result.block_types.items() if kind == CONTROLLER_TYPE]
-    columns = set(result.columns)
-    for name in controllers:
-        suffix = f":{name}" if len(controllers) > 1 else ""
-        qe = [c for c in result.columns if c == f"{name}.qE" or c.startswith(f"{name}.qE[")]
-        row[f"qE_max_deg{suffix}"] = (
-            float(np.degrees(max(np.max(np.abs(result[c])) for c in qe)))
-            if qe and result.data.shape[0] else math.nan)
-        for key, signal in (("locked_empty_s", "E_locked"), ("shape_empty_s", "E_shape")):
-            column = f"{name}.{signal}"
-            row[f"{key}{suffix}"] = (_first_below(result.times, result[column], EMPTY_J)
-                                     if column in columns else math.nan)
-    return row
-
-
-def _first_below(times: np.ndarray, values: np.ndarray, level: float) -> float:
-    below = np.flatnonzero(values < level)
-    return float(times[below[0]]) if below.size else math.nan

@@ -167,6 +167,7 @@ def intervals(t: np.ndarray, flag: np.ndarray, merge_gap: float = 0.0) -> list:
 
 def sliding_peak_to_peak(x: np.ndarray, samples: int) -> np.ndarray:
     """max - min of ``x`` over a centred window of ``samples`` samples (clipped at the ends)."""
+    # scipy.ndimage is imported when a contact is measured, not with the controller
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
     samples = max(1, int(samples))
     # mode "nearest" repeats the end samples: the same as clipping the window for max/min.

@@ -3,16 +3,19 @@
 Declared in ``pyproject.toml`` as the entry point ``teleop`` of the group
 ``cosim.plugins`` and called once by :mod:`cosim.plugins`, the first time a
 registry is asked for something it does not hold. For the block type
-``LeeLiController`` it registers the class, and its report: the paper
-comparison as a section (:mod:`cosim.teleop.paper_comparison`) and the paper's
-panels (:mod:`cosim.teleop.report_panels`).
+``LeeLiController`` it registers the class; its report: the paper comparison
+as a section (:mod:`cosim.teleop.paper_comparison`) and the paper's panels
+(:mod:`cosim.teleop.report_panels`); and its sweep headline figures
+(:mod:`cosim.teleop.headline`).
 """
 
 from __future__ import annotations
 
 from cosim.blocks.registry import register_block
 from cosim.report import BlockReport, register_block_report
+from cosim.sweep.headline import register_block_headlines
 from cosim.teleop.controller import LeeLiController
+from cosim.teleop.headline import CONTROLLER_HEADLINES
 from cosim.teleop.paper_comparison import comparison_sections, paper_comparison
 from cosim.teleop.report_panels import controller_panels
 
@@ -25,3 +28,4 @@ def register() -> None:
     """Register the application's extensions (idempotent)."""
     register_block(LeeLiController)
     register_block_report(LeeLiController.type_name, CONTROLLER_REPORT)
+    register_block_headlines(LeeLiController.type_name, CONTROLLER_HEADLINES)

@@ -284,3 +284,31 @@ connections:
     frame = cosim.sweep(diagram, grid={"blocks.src.parameters.value": [1.0, 2.0]}, workers=1,
                         progress=False)
     assert isinstance(frame, pd.DataFrame) and list(frame["status"]) == ["ok", "ok"]
+
+
+# ============================================================================ headline figures
+
+def test_a_block_types_headline_figures_join_the_row_and_sweep_html(monkeypatch):
+    """A registered BlockHeadlines adds its columns (suffixed when several blocks share
+    the type), and sweep.html labels them with their unit and meaning."""
+    import cosim
+    from cosim.sweep.headline import (BLOCK_HEADLINES, BlockHeadlines, HeadlineFigure,
+                                      headline)
+    from cosim.sweep.report import sweep_html
+
+    def measure(block, result):
+        return {"F_max_N": float(np.max(np.abs(result[f"{block}.F"])))}
+
+    figures = (HeadlineFigure("F_max_N", "N", "largest spring-damper force"),)
+    result = cosim.load(OSCILLATOR, SHORT).run()
+    monkeypatch.setitem(BLOCK_HEADLINES, result.block_types["coupling"],
+                        BlockHeadlines(figures, measure))
+    row = headline(result)
+    assert list(row)[-1] == "F_max_N" and row["F_max_N"] == measure("coupling", result)["F_max_N"]
+    assert row["residual_J:plant_coupling"] == result.audit()["bonds"]["plant_coupling"][
+        "residual_J"]
+    frame = pd.DataFrame([{"point": i, "status": "ok", "x": float(i), **row,
+                           "wall_time_s": 1.0} for i in range(2)])
+    page = sweep_html(frame, ["x"], {"experiment": "e.yaml", "seed": 1})
+    assert "<figcaption>largest spring-damper force (F_max_N)</figcaption>" in page
+    assert '<p class="note">n/a: the run did not finish (its status says why).</p>' in page
