@@ -24,9 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import cosim
-from cosim.teleop import tuning
-
-import measure
+from cosim.teleop import measure, tuning
 
 HERE = Path(__file__).resolve().parent
 C = "blocks.controller.parameters."

@@ -2,22 +2,23 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 
+import cosim
+from cosim.teleop import measure, tuning
+from cosim.teleop.paper_figures import paper_figures
+
 from ..conftest import ROOT
 
-_spec = importlib.util.spec_from_file_location("measure", ROOT / "experiments" / "measure.py")
-measure = importlib.util.module_from_spec(_spec)
-sys.modules["measure"] = measure  # dataclasses look their module up
-_spec.loader.exec_module(measure)
+
+def run(name: str):
+    """A run of experiments/NAME.yaml."""
+    return cosim.load(ROOT / "experiments" / f"{name}.yaml").run()
 
 
 def figures(name: str):
-    return measure.contact_figures(measure.run(name), delay_at=measure.DELAY_AT.get(name),
+    return measure.contact_figures(run(name), delay_at=measure.DELAY_AT.get(name),
                                    release=measure.RELEASE[name])
 
 
@@ -65,7 +66,7 @@ RELEASE = 11.5   # the hand lets go in the 35 ms runs [s]
 
 @pytest.fixture(scope="module")
 def delay35():
-    return measure.run("contact_delay_35ms")
+    return run("contact_delay_35ms")
 
 
 def mean_force(r, begin: float, end: float) -> float:
@@ -113,7 +114,7 @@ def test_fig7_coordination_and_force_scaling_hold_with_the_feedforward_on(delay3
 
 def test_fig8_milder_forcing_drains_the_flywheel_more_slowly_and_stays_unstable_longer():
     release = {"mild": 17.5, "aggressive": RELEASE}
-    runs = {name: measure.run(f"contact_delay_35ms_{name}") for name in release}
+    runs = {name: run(f"contact_delay_35ms_{name}") for name in release}
     duration, drained = {}, {}
     for name, r in runs.items():
         held = mean_force(r, SWITCH - 0.5, SWITCH)
@@ -132,7 +133,7 @@ def test_fig9_the_350ms_contact_has_the_first_phase_and_the_shape_flywheel_does_
     stable); the second (the shape flywheel drained by the delayed feedforward) does not
     happen here: the shape flywheel ends with more than it started (it recaptures damping),
     as experiments/README.md and experiments/fig9_sweep.py explain."""
-    r = measure.run("contact_delay_350ms")
+    r = run("contact_delay_350ms")
     held = mean_force(r, SWITCH - 0.5, SWITCH)
     unstable = measure.unstable_windows(r, SWITCH, 23.5, 0.2 * held)
     empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
@@ -146,7 +147,6 @@ def test_the_experiment_constants_are_their_stated_derivation(delay35):
     """contact_static.yaml's gains and region C constants follow from cosim.teleop.tuning
     at the contact pose; D_max bounds |F_E| of the 35 ms run (40); E_shape0 covers (78)
     at the largest Lyapunov value of that run."""
-    from cosim.teleop import tuning
     r = delay35
     p = cosim_parameters()
     k = np.searchsorted(r.times, SWITCH - 0.1)
@@ -161,7 +161,6 @@ def test_the_experiment_constants_are_their_stated_derivation(delay35):
     F_E = tuning.shape_force(r.df, p["rho"], p["master_model"], p["slave_model"])
     assert F_E.max() <= p["D_max"]
     # the report says the same (its paper comparison)
-    from cosim.teleop.paper_figures import paper_figures
     ours = paper_figures(r.df, run=r.run_info(), parameters=p)
     assert ours["F_E_max_Nm"] == pytest.approx(F_E.max()) and ours["basis"]["D_max_bounds_F_E"]
     qE, qEd = measure.vec(r, "controller.qE"), \
@@ -177,7 +176,6 @@ def test_the_experiment_constants_are_their_stated_derivation(delay35):
 
 def cosim_parameters() -> dict:
     """The controller's parameters as the contact experiments set them."""
-    import cosim
     plan = cosim.load(ROOT / "experiments" / "contact_static.yaml").plan()
     try:
         return dict(next(b for b in plan.blocks if b.name == "controller").params)
