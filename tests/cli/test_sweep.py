@@ -31,6 +31,8 @@ from cosim.sweep import (
 )
 from cosim.sweep import run as sweep_run
 from cosim.sweep.experiment import build_tasks
+from cosim.sweep.headline import BLOCK_HEADLINES, BlockHeadlines, HeadlineFigure, headline
+from cosim.sweep.report import sweep_html
 
 from ..conftest import ROOT
 
@@ -292,9 +294,6 @@ def test_a_block_types_headline_figures_join_the_row_and_sweep_html(monkeypatch)
     """A registered BlockHeadlines adds its columns (suffixed when several blocks share
     the type), and sweep.html labels them with their unit and meaning."""
     import cosim
-    from cosim.sweep.headline import (BLOCK_HEADLINES, BlockHeadlines, HeadlineFigure,
-                                      headline)
-    from cosim.sweep.report import sweep_html
 
     def measure(block, result):
         return {"F_max_N": float(np.max(np.abs(result[f"{block}.F"])))}

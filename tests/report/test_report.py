@@ -7,7 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim.report import fmt, summary_text, write_reports
+from cosim.report import BlockReport, Section, fmt, summary_text, write_reports
+from cosim.report.blocks import BLOCK_REPORTS
+from cosim.report.figures import png_base64, report_figure
 
 from .pages import assert_self_contained, images
 from .pages import run_text as _run
@@ -81,9 +83,6 @@ def test_an_incomplete_run_says_so_in_both_reports(tmp_path_factory, tmp_path):
 def test_a_block_types_report_adds_its_sections_and_panels(oscillator, tmp_path, monkeypatch):
     """What a registered BlockReport returns appears for every block of its type, once
     analysed, after the audit's tables (both files) and figures (HTML)."""
-    from cosim.report.blocks import BLOCK_REPORTS, BlockReport, Section
-    from cosim.report.figures import png_base64, report_figure
-
     result, audit, run = oscillator
     analysed = []
 
