@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 import cosim
-from cosim.diagram.schema import PAPER_QUANTITIES
 from cosim.errors import DiagramError
 from cosim.teleop.paper_figures import KEYS, QUANTITIES, paper_figures, static_prediction
+from cosim.teleop.paper_section import PAPER_SECTION
 
 ROOT = Path(__file__).resolve().parents[2]
 OSCILLATOR = ROOT / "diagrams" / "examples" / "oscillator.yaml"
@@ -50,7 +50,7 @@ def synthetic(columns: dict | None = None, stop: float = 10.0) -> pd.DataFrame:
 def test_every_quantity_is_documented_and_known_to_the_schema():
     assert KEYS == ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "qE_max_deg",
                     "qE_final_deg", "force_ratio", "predicted_ratio", "F_E_max_Nm")
-    assert tuple(PAPER_QUANTITIES) == KEYS
+    assert tuple(PAPER_SECTION["properties"]["claims"]["properties"]) == KEYS
     assert all(unit and len(definition) > 40 for _, unit, definition in QUANTITIES)
 
 
