@@ -4,7 +4,7 @@ For every controller of a run, the report of the teleop application
 (:mod:`cosim.teleop.plugin`) carries a section: the quantities of
 :func:`cosim.teleop.paper_figures.paper_figures` measured on the run beside
 what the paper reports, from the diagram's ``paper:`` section
-(:mod:`cosim.diagram.schema`; "n/a" where it states nothing, and no paper column
+(:mod:`cosim.teleop.paper_section`; "n/a" where it states nothing, and no paper column
 without the section). The section and the controller's parameters are taken
 from ``run.json`` (keys ``paper`` and ``parameters``) when it carries them, else
 from the diagram file read again with the run's overrides (a note says so when

@@ -7,7 +7,7 @@ their text report: when the contact is unstable, when each flywheel empties,
 when the feedforward cancellation is switched off, the coordination error, and
 the Cartesian force ratio against its static prediction. :data:`QUANTITIES`
 names them, in order, with their unit and exact definition; the diagram schema's
-``paper.claims`` (:mod:`cosim.diagram.schema`) accepts exactly these keys.
+``paper.claims`` (:mod:`cosim.teleop.paper_section`) accepts exactly these keys.
 
 Time windows (all times in [s], run time):
 
