@@ -15,7 +15,7 @@ panel is this one registration.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from cosim.plugins import Registry
 from cosim.report.inputs import ReportInputs
@@ -42,11 +42,11 @@ class Section:
     rows: list
 
 
-def _nothing(block: str, inputs: ReportInputs) -> None:
+def _no_analysis(block: str, inputs: ReportInputs) -> None:
     return None
 
 
-def _none(block: str, inputs: ReportInputs, analysis) -> list:
+def _nothing_to_add(block: str, inputs: ReportInputs, analysis) -> list:
     return []
 
 
@@ -66,9 +66,9 @@ class BlockReport:
         report adds `` (block)`` to each title.
     """
 
-    analyse: Callable = _nothing
-    sections: Callable = _none
-    panels: Callable = _none
+    analyse: Callable = _no_analysis
+    sections: Callable = _nothing_to_add
+    panels: Callable = _nothing_to_add
 
 
 #: Block type name -> its :class:`BlockReport`.
@@ -86,12 +86,14 @@ class Finding:
 
     block: str
     report: BlockReport
-    analysis: object = field(default=None)
+    analysis: object = None
 
     def sections(self, inputs: ReportInputs) -> list[Section]:
+        """The block's sections, for both files."""
         return self.report.sections(self.block, inputs, self.analysis)
 
     def panels(self, inputs: ReportInputs) -> list[tuple[str, str]]:
+        """(title with `` (block)``, base64 PNG) of the block's panels, for the HTML file."""
         return [(f"{title} ({self.block})", png) for title, png in
                 self.report.panels(self.block, inputs, self.analysis)]
 

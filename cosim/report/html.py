@@ -74,7 +74,7 @@ def _section_html(section: Section) -> list[str]:
 
 
 def render_html(inputs: ReportInputs, found: list[Finding]) -> str:
-    """``report.html`` of ``inputs``, with the sections and panels of the block reports ``found``."""
+    """``report.html`` of ``inputs``, with the block reports ``found`` (sections, panels)."""
     audit, run = inputs.audit, inputs.run
     name = html.escape(diagram_name(run))
     status = run.get("status", "ok")
@@ -111,6 +111,6 @@ def render_html(inputs: ReportInputs, found: list[Finding]) -> str:
 
 
 def html_report(audit: dict, df, run: dict, parameters: dict | None = None) -> str:
-    """The content of ``report.html``; parameters are those of :func:`cosim.report.write_reports`."""
+    """The content of ``report.html`` (parameters: see :func:`cosim.report.write_reports`)."""
     inputs = ReportInputs(audit, df, run, dict(parameters or {}))
     return render_html(inputs, findings(inputs))

@@ -42,6 +42,7 @@ td.ok { color: #1b5e20; font-weight: bold; }
 td.bad { color: #b71c1c; font-weight: bold; white-space: pre-wrap; max-width: 420px; }
 """
 
+
 def metrics(frame: pd.DataFrame) -> list[str]:
     """The columns plotted: the audit's margins and residuals, the block types'
     figures (:mod:`cosim.sweep.headline`), wall time."""
@@ -52,6 +53,7 @@ def metrics(frame: pd.DataFrame) -> list[str]:
 
 
 def _unit(metric: str) -> str:
+    """The column's unit ("" when unknown)."""
     figure = headline_figures().get(metric.split(":")[0])
     return figure.unit if figure else ""
 

@@ -23,7 +23,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.errors import CosimError, SweepError
+from cosim.errors import SweepError
 from cosim.files import atomic_path
 from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.headline import VERDICTS

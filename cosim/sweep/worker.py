@@ -300,4 +300,3 @@ def _run(task: Task, blobs: dict, out: dict) -> dict:
     if task.keep_series:
         figures["series"] = result.df
     return figures
-

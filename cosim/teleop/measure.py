@@ -115,4 +115,3 @@ def first_time(r, column: str, below: float, after: float = 0.0) -> float | None
     """First sample time [s] after ``after`` where ``column`` < ``below``, or None."""
     hit = np.flatnonzero((r[column] < below) & (r.times > after))
     return float(r.times[hit[0]]) if hit.size else None
-

@@ -1,4 +1,4 @@
-"""The paper comparison of a ``LeeLiController`` block: its run's headline figures beside the paper's.
+"""The paper comparison of a ``LeeLiController`` block: its run's figures beside the paper's.
 
 For every controller of a run, the report of the teleop application
 (:mod:`cosim.teleop.plugin`) carries a section: the quantities of
@@ -160,7 +160,6 @@ def comparison_notes(entry: dict) -> list[str]:
     if paper.get("description"):
         notes.append(f"paper: {paper['description']}")
     return notes + entry["notes"]
-
 
 
 def comparison_sections(controller: str, inputs: ReportInputs, entry: dict) -> list[Section]:

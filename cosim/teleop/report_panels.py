@@ -20,7 +20,9 @@ from cosim.energy.spec import PortSpec
 from cosim.report import ReportInputs, fmt
 from cosim.report.figures import png_base64, report_figure
 
+#: Degrees per radian.
 DEG = 180.0 / math.pi
+
 
 def _owner(audit: dict, port: str) -> str:
     entry = audit.get("ports", {}).get(port)
@@ -83,7 +85,6 @@ def _controller_period(df, controller: str) -> int:
     values = df[columns].to_numpy(dtype=float)
     changes = np.flatnonzero(np.any(np.diff(values, axis=0) != 0.0, axis=1)) + 1
     return int(np.gcd.reduce(changes)) if changes.size else 1
-
 
 
 def joint_angles_panel(t, df, master: str, slave: str) -> str:

@@ -115,4 +115,3 @@ def test_the_unknown_block_type_error_names_the_plugins_that_failed(monkeypatch)
     assert message.startswith("unknown block type 'NoSuchController'; plugin gone "
                               "(cosim_no_such_application.plugin:register) failed to load: "
                               "ModuleNotFoundError: No module named 'cosim_no_such_application'")
-
