@@ -7,7 +7,7 @@ their text report: when the contact is unstable, when each flywheel empties,
 when the feedforward cancellation is switched off, the coordination error, and
 the Cartesian force ratio against its static prediction. :data:`QUANTITIES`
 names them, in order, with their unit and exact definition; the diagram schema's
-``paper.claims`` (:mod:`cosim.diagram.schema`) accepts exactly these keys.
+``paper.claims`` (:mod:`cosim.teleop.paper_section`) accepts exactly these keys.
 
 Time windows (all times in [s], run time):
 
@@ -25,8 +25,7 @@ import math
 
 import numpy as np
 
-from cosim import kinematics
-from cosim.teleop import tuning
+from cosim.teleop import kinematics, tuning
 
 #: (key, unit, definition) of every quantity :func:`paper_figures` returns, in order.
 QUANTITIES = (
@@ -168,6 +167,7 @@ def intervals(t: np.ndarray, flag: np.ndarray, merge_gap: float = 0.0) -> list:
 
 def sliding_peak_to_peak(x: np.ndarray, samples: int) -> np.ndarray:
     """max - min of ``x`` over a centred window of ``samples`` samples (clipped at the ends)."""
+    # scipy.ndimage is imported when a contact is measured, not with the controller
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
     samples = max(1, int(samples))
     # mode "nearest" repeats the end samples: the same as clipping the window for max/min.
