@@ -73,7 +73,7 @@ def cmd_run(args) -> int:
 def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool) -> dict:
     """Write audit.json (and the reports) and print the summary."""
     from cosim.energy.files import write_audit
-    from cosim.energy.report import summary_text, write_reports
+    from cosim.report import summary_text, write_reports
     write_audit(directory, audit)
     if report:
         write_reports(directory, audit, df, info)

@@ -34,7 +34,7 @@ MAX_STEPS = 1e9
 LISTS_THAT_ADD_UP = (("connections",), ("bonds",), ("events",))
 
 
-def _resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
+def resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
     if not isinstance(doc.data, dict) or "include" not in doc.data:
         return doc
     items = doc.data["include"]
@@ -63,7 +63,7 @@ def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = 
         raise DiagramError(Problem(f"file not found: {path}", named_at or Location(str(path)),
                                    yaml_path, "paths are relative to the file that names them"))
     doc = read_yaml(path)
-    return _resolve_includes(doc, chain + (path,))
+    return resolve_includes(doc, chain + (path,))
 
 
 def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:
@@ -174,7 +174,7 @@ def load_doc(doc: LocatedDoc, source: Path | None = None,
     """
     chain = (source,) if source else ()
     overrides = dict(overrides or {})
-    doc = _resolve_includes(doc, chain)
+    doc = resolve_includes(doc, chain)
     # An override of a block's `use:` swaps the part before parts are read.
     swaps = {k: v for k, v in overrides.items() if _is_swap(k)}
     if swaps:

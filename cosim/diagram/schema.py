@@ -5,33 +5,10 @@ are mapped back to the file and line of the offending value, with a
 did-you-mean for misspelt keys. Meaning (ports that exist, sizes that match)
 is checked later, when the plan is built.
 
-Besides what the run needs, a diagram (an experiment) may state what the paper it
-reproduces reports, for the run's report to compare against (the paper
-comparison of :mod:`cosim.energy.report`); the simulation ignores it::
-
-    paper:
-      figure: Fig. 7                 # named in the comparison's caption
-      description: 35 ms delay       # optional, shown with the table
-      controller: controller         # optional: the LeeLiController the claims are about
-      contact_end: 9.5               # [s] the human's release (optional)
-      after: 2.5                     # [s] start of the settled window (optional)
-      window_s: 0.5                  # [s] optional: the instability window
-      threshold_fraction: 0.1        # optional: instability threshold, fraction of median
-      threshold_min_N: 2.0           # [N] optional: ... and its floor
-      claims:                        # what the paper says, per quantity
-        unstable_s: "3.5-6.5 s"      # a number, a text, [lo, hi] or [[t0, t1], ...]
-        locked_empty_s: 6.5
-        p_off_s: never
-        qE_max_deg: 0.5
-        force_ratio: 6.4
-
-The claim keys are those of :data:`cosim.teleop.paper_figures.QUANTITIES`
-(``unstable_s``, ``locked_empty_s``, ``shape_empty_s``, ``p_off_s``,
-``qE_max_deg``, ``qE_final_deg``, ``force_ratio``, ``predicted_ratio``); an
-unknown one is an error with a did-you-mean. The options are the arguments of
-:func:`cosim.teleop.paper_figures.paper_figures` of the same name. Like every
-mapping, a ``paper:`` section merges over an included file's: claims the
-including file does not restate are inherited.
+An application adds top-level sections of its own (what the paper an experiment
+reproduces reports, say) with :func:`register_section` from its plugin
+(:mod:`cosim.plugins`); a diagram's schema is :data:`DIAGRAM` with them
+(:func:`diagram_schema`).
 """
 
 from __future__ import annotations
@@ -40,7 +17,7 @@ import jsonschema
 
 from cosim.diagram.located import LocatedDoc
 from cosim.errors import Problem, choices, did_you_mean
-from cosim.teleop.paper_figures import KEYS as PAPER_QUANTITIES
+from cosim.plugins import Registry
 
 _number = {"type": "number"}
 _positive = {"type": "number", "exclusiveMinimum": 0}
@@ -190,31 +167,6 @@ SWEEP = {
     },
 }
 
-#: What a paper says a quantity is: a number, a text, [lo, hi] or intervals [[t0, t1], ...].
-CLAIM = {"anyOf": [
-    {"type": ["number", "string", "null"]},
-    {"type": "array", "items": _number, "minItems": 2, "maxItems": 2},
-    {"type": "array", "items": {"type": "array", "items": _number, "minItems": 2,
-                                "maxItems": 2}},
-]}
-
-PAPER = {
-    "type": ["object", "null"],   # null: drop a section an included file has
-    "additionalProperties": False,
-    "properties": {
-        "figure": {"type": "string"},
-        "description": {"type": "string"},
-        "controller": {"type": "string"},
-        "contact_end": _number,
-        "after": _number,
-        "window_s": _positive,
-        "threshold_fraction": {"type": "number", "minimum": 0},
-        "threshold_min_N": {"type": "number", "minimum": 0},
-        "claims": {"type": "object", "additionalProperties": False,
-                   "properties": {key: CLAIM for key in PAPER_QUANTITIES}},
-    },
-}
-
 DIAGRAM = {
     "type": "object",
     "additionalProperties": False,
@@ -238,14 +190,31 @@ DIAGRAM = {
         "events": {"type": "array", "items": EVENT},
         "audit": AUDIT,
         "sweep": SWEEP,
-        "paper": PAPER,
     },
 }
+
+#: Section name -> the JSON Schema of its value: the top-level sections applications add.
+SECTIONS: Registry[dict] = Registry("diagram section")
+
+
+def register_section(name: str, schema: dict) -> dict:
+    """Accept a top-level section ``name:`` in every diagram, its value checked by ``schema``.
+
+    A sub-schema with ``anyOf`` may carry a ``title`` and a ``description``: a
+    value that matches none of the alternatives is then reported as
+    "TITLE KEY is VALUE", with the description as the hint.
+    """
+    return SECTIONS.register(name, schema)
+
+
+def diagram_schema() -> dict:
+    """:data:`DIAGRAM` with every registered section (loads the plugins on first use)."""
+    return {**DIAGRAM, "properties": {**DIAGRAM["properties"], **SECTIONS}}
 
 
 def _schema_at(path: tuple) -> dict:
     """The sub-schema that describes the value at a YAML path (best effort)."""
-    schema: dict = DIAGRAM
+    schema: dict = diagram_schema()
     for key in path:
         if "properties" in schema and key in schema["properties"]:
             schema = schema["properties"][key]
@@ -294,9 +263,9 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
                 "'signals' and 'every'", None, path)
     if error.validator == "oneOf" and len(path) == 2 and path[0] == "events":
         return ("an event sets exactly one of 'parameter' or 'input'", None, path)
-    if error.validator == "anyOf" and len(path) == 3 and path[:2] == ("paper", "claims"):
-        return (f"claim {path[2]} is {error.instance!r}",
-                "write a number, a text, [lo, hi] or a list of [t0, t1] intervals", path)
+    if error.validator == "anyOf" and "description" in error.schema and path:
+        return (f"{error.schema.get('title', 'value')} {path[-1]} is {error.instance!r}",
+                error.schema["description"], path)
     if error.validator == "type":
         return (f"expected {error.validator_value}, got {type(error.instance).__name__} "
                 f"{error.instance!r}", None, path)
@@ -311,7 +280,7 @@ def check_schema(doc: LocatedDoc) -> list[Problem]:
     list of Problem
         One per structural mistake, located; empty when the shape is right.
     """
-    validator = jsonschema.Draft202012Validator(DIAGRAM)
+    validator = jsonschema.Draft202012Validator(diagram_schema())
     problems = []
     if not isinstance(doc.data, dict):
         return [Problem("a diagram must be a mapping with 'time' and 'blocks'",

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.blocks.registry import block_type
-from cosim.diagram.load import _resolve_includes, load_doc
+from cosim.diagram.load import resolve_includes, load_doc
 from cosim.diagram.located import LocatedDoc, read_yaml, relative_to_source
 from cosim.errors import CosimError, DiagramError, Location, Problem, did_you_mean
 from cosim.fmu.build import resolve_fmu
@@ -75,7 +75,7 @@ def read_experiment(path: str | Path) -> Experiment:
     path = Path(path).resolve()
     if not path.exists():
         raise DiagramError(Problem(f"experiment file not found: {path}", Location(str(path))))
-    doc = _resolve_includes(read_yaml(path), (path,))
+    doc = resolve_includes(read_yaml(path), (path,))
     section: dict = {}
     if isinstance(doc.data, dict) and "sweep" in doc.data:
         section = _check_section(doc)

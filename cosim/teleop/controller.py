@@ -30,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
 from cosim.kernel import kernel

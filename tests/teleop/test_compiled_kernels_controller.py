@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.kernel import compiled, is_kernel
 from cosim.teleop import controller, decomposition, flywheel, linalg2, potential, pvfc
 from cosim.teleop.controller import N_TANK, LeeLiController

@@ -25,7 +25,7 @@ from ruamel.yaml import YAML
 
 import cosim
 from cosim.teleop import flywheel
-from cosim import kinematics
+from cosim.teleop import kinematics
 from cosim.teleop.controller import N_TANK, LeeLiController, control_law
 from cosim.teleop.pvfc import normalised_field
 
