@@ -16,7 +16,11 @@ import time
 from pathlib import Path
 
 from cosim.diagram.overrides import split_override
+from cosim.energy.files import audit_run, read_run, write_audit
 from cosim.errors import CosimError, DiagramError, Problem
+from cosim.info import describe
+from cosim.pipeline import load
+from cosim.report import summary_text, write_reports
 
 
 def _overrides(items: list[str] | None) -> dict:
@@ -46,7 +50,6 @@ def _print_time_shares(seconds: dict) -> None:
 
 
 def cmd_run(args) -> int:
-    from cosim.pipeline import load
     diagram = load(args.diagram, _overrides(args.set))
     out = Path(args.out) if args.out else _default_out(Path(args.diagram))
     _prepare_out(out, args.force)
@@ -72,8 +75,6 @@ def cmd_run(args) -> int:
 
 def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool) -> dict:
     """Write audit.json (and the reports) and print the summary."""
-    from cosim.energy.files import write_audit
-    from cosim.report import summary_text, write_reports
     write_audit(directory, audit)
     if report:
         write_reports(directory, audit, df, info)
@@ -85,7 +86,6 @@ _STRICT = "exit 1 also when a bond's coupling check or a block's balance check f
 
 
 def cmd_audit(args) -> int:
-    from cosim.energy.files import audit_run, read_run
     info, df = read_run(args.directory)
     audit = audit_run(info, df)
     _audit_and_report(Path(args.directory), audit, df, info, report=False)
@@ -99,7 +99,6 @@ def _verdict(audit: dict, strict: bool) -> bool:
 
 
 def cmd_report(args) -> int:
-    from cosim.energy.files import audit_run, read_run
     info, df = read_run(args.directory)
     audit = audit_run(info, df)
     _audit_and_report(Path(args.directory), audit, df, info, report=True)
@@ -108,7 +107,6 @@ def cmd_report(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from cosim.pipeline import load
     diagram = load(args.diagram, _overrides(args.set))
     plan = diagram.plan()
     try:
@@ -122,7 +120,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from cosim.sweep import parse_grid, parse_ranges, run_sweep
+    from cosim.sweep import parse_grid, parse_ranges, run_sweep  # Dask: only for a sweep
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{Path(args.experiment).stem}-{stamp}"
     _prepare_out(out, args.force)
@@ -144,7 +142,6 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from cosim.info import describe
     print(describe(args.target))
     return 0
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numba
 from numba.extending import register_jitable
 
 _COMPILED: dict[Callable, Callable] = {}
@@ -55,7 +56,6 @@ def compiled(fn: Callable) -> Callable:
         raise TypeError(f"{fn!r} is not a cosim kernel")
     dispatcher = _COMPILED.get(fn)
     if dispatcher is None:
-        import numba
         # Inlined into the loop at numba's IR level: 13 % faster for the teleoperator.
         dispatcher = _COMPILED[fn] = numba.njit(fn, inline="always")
     return dispatcher

@@ -8,6 +8,9 @@ bit-identical results, so the choice changes only the speed.
 
 from __future__ import annotations
 
+from numba.core.errors import NumbaError
+
+from cosim.engine.compiled import prepare
 from cosim.engine.loop import PythonLoop
 from cosim.errors import DiagramError, NotCompilable, Problem
 
@@ -66,10 +69,6 @@ def run_chosen(plan, chosen, progress: bool = False):
 
 def _compile(plan, engine: str, profile: bool):
     """(loop, note): the compiled loop, or the Python loop and why no compiled one."""
-    # numba's machinery loads only when a compiled loop is asked for
-    from numba.core.errors import NumbaError
-
-    from cosim.engine.compiled import prepare
     try:
         loop = prepare(plan, profile)
     except (NotCompilable, NumbaError) as exc:

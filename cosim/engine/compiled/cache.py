@@ -22,7 +22,6 @@ from pathlib import Path
 import numba
 import numpy as np
 
-import cosim
 from cosim.fmu.build import cache_dir
 
 _LOADED: dict[str, object] = {}
@@ -39,7 +38,7 @@ def loops_dir() -> Path:
 def package_digest() -> str:
     """sha256 over the source files of the cosim package."""
     h = hashlib.sha256()
-    root = Path(cosim.__file__).parent
+    root = Path(__file__).resolve().parents[2]  # the cosim package
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
