@@ -1,7 +1,7 @@
 """The energy audit of a recorded run: ports, bonds, blocks and groups, with their checks.
 
 Every port is metered by one rule (:class:`cosim.engine.observers.PowerMeter`,
-decided per port by ``PortSpec.output_held``): over [t_k, t_k+1] a block's
+decided per port by ``PortAccount.output_held``): over [t_k, t_k+1] a block's
 input is held at the value it sampled, and its output moves (continuous-time
 block) or is held until its next sample (discrete-time block):
 
@@ -9,7 +9,7 @@ block) or is held until its next sample (discrete-time block):
     dE_port = sign * held(t_k) . out(t_k) * h                        (held output)
 
 (``sign`` makes it the energy INTO the block). Besides this sampled view, each
-port has the block's own view (``PortSpec.view``): its exact integral where it
+port has the block's own view (``PortAccount.view``): its exact integral where it
 reports one (our FMUs do), its storage change plus dissipation for a passive
 one-port block, otherwise the meter.
 
@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.energy.checks import GROUP_CHECKS, GroupSeries
-from cosim.energy.spec import AuditSpec, GroupSpec
+from cosim.energy.spec import AuditSpec, GroupAccount
 
 
 def port_energy_series(times: np.ndarray, column, port) -> np.ndarray:
@@ -189,7 +189,7 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
     return out
 
 
-def _group_series(ports: _Ports, group: GroupSpec) -> GroupSeries:
+def _group_series(ports: _Ports, group: GroupAccount) -> GroupSeries:
     """The weighted supply, sampled supply, storage and throughput of a group."""
     supply = np.zeros_like(ports.times)
     sampled = np.zeros_like(ports.times)

@@ -10,7 +10,7 @@ import pandas as pd
 
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
-from cosim.errors import CosimError, RunFilesError
+from cosim.errors import RunFilesError
 from cosim.files import atomic_path
 
 

@@ -22,7 +22,7 @@ DEFAULT_TOLERANCE = 0.01
 
 
 @dataclass
-class PortSpec:
+class PortAccount:
     """A metered power port and where the block's own view of its energy comes from.
 
     Attributes
@@ -59,7 +59,7 @@ class PortSpec:
 
 
 @dataclass
-class BondSpec:
+class BondAccount:
     """Two bonded ports; ``tolerance`` is the coupling check's, a fraction of the net transfer."""
 
     name: str
@@ -68,7 +68,7 @@ class BondSpec:
 
 
 @dataclass
-class BlockSpec:
+class BlockAccount:
     """A block's ports and energy columns; ``tolerance`` is its balance check's."""
 
     name: str
@@ -79,7 +79,7 @@ class BlockSpec:
 
 
 @dataclass
-class GroupSpec:
+class GroupAccount:
     """A set of blocks whose boundary the group checks judge.
 
     Attributes
@@ -102,6 +102,9 @@ class GroupSpec:
 
 @dataclass
 class AuditSpec:
+    """What the audit reads of a run, by column name: one account per port, bond,
+    block and group, and the base step [s]. Written into ``run.json``."""
+
     ports: list
     bonds: list
     blocks: list
@@ -126,9 +129,10 @@ class AuditSpec:
                     raise RunFilesError(f"run.json: group '{group['name']}' has the check "
                                         f"'{name}', which no registered check kind computes "
                                         f"({unknown_check_hint(name)})")
-        return cls([PortSpec(**p) for p in data["ports"]], [BondSpec(**b) for b in data["bonds"]],
-                   [BlockSpec(**b) for b in data["blocks"]],
-                   [GroupSpec(**g) for g in data["groups"]], float(data["base_step"]))
+        return cls([PortAccount(**p) for p in data["ports"]],
+                   [BondAccount(**b) for b in data["bonds"]],
+                   [BlockAccount(**b) for b in data["blocks"]],
+                   [GroupAccount(**g) for g in data["groups"]], float(data["base_step"]))
 
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -191,9 +195,9 @@ def build_spec(plan) -> AuditSpec:
     for b, block in enumerate(plan.blocks):
         def column(name):
             return f"{block.name}.{name}" if name and name in layout.signals[b] else None
-        blocks.append(BlockSpec(block.name, [f"{block.name}.{mp.name}" for mp in layout.ports
-                                             if mp.block == b],
-                                column(block.stored_energy), column(block.dissipated_energy)))
+        blocks.append(BlockAccount(block.name, [f"{block.name}.{mp.name}"
+                                                for mp in layout.ports if mp.block == b],
+                                   column(block.stored_energy), column(block.dissipated_energy)))
         if getattr(block, "passive_one_port", False) and \
                 (len(blocks[-1].ports) != 1 or blocks[-1].stored is None):
             path = plan.block_paths[block.name] + ("energy", "passive_one_port")
@@ -210,10 +214,10 @@ def build_spec(plan) -> AuditSpec:
         exact = columns[mp.exact_energy] if mp.exact_energy is not None else None
         view = "exact" if exact else "balance" if getattr(block, "passive_one_port", False) \
             else "meter"
-        ports.append(PortSpec(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind, mp.sign,
-                              [columns[i] for i in mp.held], [columns[i] for i in mp.moving],
-                              exact, mp.output_held, view))
-    bonds = [BondSpec(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
+        ports.append(PortAccount(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind,
+                                 mp.sign, [columns[i] for i in mp.held],
+                                 [columns[i] for i in mp.moving], exact, mp.output_held, view))
+    bonds = [BondAccount(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
     section: AuditSection = plan.diagram.audit
     _tolerances(plan, section, bonds, blocks, problems)
     groups = [_group(plan, group, ports, bonds, blocks, set(columns), problems)
@@ -244,7 +248,7 @@ def _tolerances(plan, section: AuditSection, bonds, blocks, problems) -> None:
             known[entry.name].tolerance = entry.value
 
 
-def _group(plan, group: AuditGroup, ports, bonds, blocks, columns, problems) -> GroupSpec:
+def _group(plan, group: AuditGroup, ports, bonds, blocks, columns, problems) -> GroupAccount:
     """The spec of one ``audit.groups`` entry: its boundary ports, evaluated weights,
     storage columns and check kinds, with a located problem for each wrong name."""
     parameters = {f"{b.name}.{k}": v for b in plan.blocks for k, v in b.params.items()
@@ -297,4 +301,4 @@ def _group(plan, group: AuditGroup, ports, bonds, blocks, columns, problems) -> 
             problems.append(Problem(f"group '{name}' names unknown check '{check}'",
                                     where(group.check_path(k)), group.check_path(k),
                                     unknown_check_hint(check)))
-    return GroupSpec(name, list(group.blocks), boundary, weights, storage, checks)
+    return GroupAccount(name, list(group.blocks), boundary, weights, storage, checks)
