@@ -28,8 +28,10 @@ import time as _time
 from cosim.engine.observers import make_observers
 from cosim.engine.passes import plan_passes
 from cosim.engine.plan import Plan
-from cosim.engine.runtime import CHECK_EVERY, ProgressBar, apply_event, check_finite
-from cosim.errors import NonFiniteFound, SimulationError
+from cosim.engine.runtime import (
+    CHECK_EVERY, ProgressBar, apply_event, check_finite, drop_non_finite, stopped_by,
+)
+from cosim.errors import NonFiniteFound
 from cosim.result import Recording
 
 
@@ -148,19 +150,12 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
                     bar.show(times[n])
             n += 1
         check_finite(plan, recorder, checked)
-    except KeyboardInterrupt:
-        status = "interrupted"
-        error = SimulationError("interrupted by the user (Ctrl-C)",
-                                current.block.name if current else None, float(times[at]), at)
     except NonFiniteFound as bad:
         status, error = "failed", bad.error
-        recorder.truncate(bad.row)
-        store.truncate(bad.step_row if store is not recorder else bad.row)
-    except Exception as exc:  # a block or an FMU failed: stop cleanly, say where
-        status = "failed"
-        error = SimulationError(f"{type(exc).__name__}: {exc}",
-                                current.block.name if current else None, float(times[at]), at)
-        error.__cause__ = exc
+        drop_non_finite(bad, recorder, store)
+    except (KeyboardInterrupt, Exception) as exc:  # stop cleanly, say where and when
+        status, error = stopped_by(exc, current.block.name if current else None,
+                                   float(times[at]), at)
     meter.consume(store.rows)
     if bar is not None:
         bar.close(times[n])

@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 
 from cosim.engine.observers import Recorder
-from cosim.errors import NonFiniteError, NonFiniteFound
+from cosim.errors import NonFiniteError, NonFiniteFound, SimulationError
 from cosim.result import Recording
 
 #: Recorded rows between two checks for NaN/Inf (and meterings, progress updates). The
@@ -33,6 +33,27 @@ def apply_event(plan, event) -> None:
         slot.block.set_parameter(event.parameter, event.value, slot.p)
     else:
         plan.s[event.input_index] = event.value
+
+
+def stopped_by(exc: BaseException, block: str | None, time: float,
+               step: int) -> tuple[str, SimulationError]:
+    """``(status, error)`` of a run that ``exc`` stopped in ``block`` at ``time`` [s].
+
+    Ctrl-C is ``"interrupted"``; any other exception (a block's, an FMU's) is
+    ``"failed"`` with the exception as the error's cause.
+    """
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted", SimulationError("interrupted by the user (Ctrl-C)", block,
+                                              time, step)
+    error = SimulationError(f"{type(exc).__name__}: {exc}", block, time, step)
+    error.__cause__ = exc
+    return "failed", error
+
+
+def drop_non_finite(bad: NonFiniteFound, recorder: Recorder, store: Recorder) -> None:
+    """Keep only the rows recorded before the first non-finite value."""
+    recorder.truncate(bad.row)
+    store.truncate(bad.step_row if store is not recorder else bad.row)
 
 
 class Loop(Protocol):

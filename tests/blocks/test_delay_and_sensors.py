@@ -42,6 +42,7 @@ connections:
 # ----------------------------------------------------------------- DelayLine
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("k", [3, 10])
 def test_integer_delay_reproduces_the_source_bit_for_bit(k, algorithm):
@@ -62,6 +63,7 @@ def test_integer_delay_replays_the_input_it_applied_bit_for_bit(algorithm):
     assert np.array_equal(r["d.y"][k:], r["d.u"][:-k])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_integer_delay_behind_a_stateful_block(algorithm):
     """Behind an integrator, which under Gauss-Seidel refreshes its output to t_n+1 before
@@ -82,6 +84,7 @@ connections:
     assert np.array_equal(r["d.y"][3:], r["i.y"][:-3])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_fractional_delay_interpolates_linearly_and_exactly(algorithm):
     h = 2.0 ** -10                     # binary step: 2.5 steps is exact in floating point
@@ -123,6 +126,7 @@ connections:
 """
 
 
+@pytest.mark.slow
 def test_min_delay_of_one_step_removes_feedthrough():
     with pytest.raises(cosim.DiagramError, match="algebraic loop"):
         cosim.loads(LOOP.format(min_delay=0.0)).plan()
@@ -135,6 +139,7 @@ def test_min_delay_of_one_step_removes_feedthrough():
     assert cosim.loads(LOOP.format(min_delay=0.001)).run().status == "ok"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_a_one_step_delay_in_a_loop_delays_by_one_step(algorithm):
     text = LOOP.format(min_delay=0.001).replace("blocks:", f"algorithm: {algorithm}\nblocks:")
@@ -214,6 +219,7 @@ def noise_runs():
     return {"a": noisy(7), "b": noisy(7), "c": noisy(8)}
 
 
+@pytest.mark.slow
 def test_noise_is_reproducible_by_seed(noise_runs):
     a, b, c = noise_runs["a"], noise_runs["b"], noise_runs["c"]
     assert a.data.tobytes() == b.data.tobytes()
@@ -244,6 +250,7 @@ def test_noise_is_gaussian_white_and_independent_across_channels(noise_runs):
         assert abs(np.mean(np.abs(e0) < k) - p) < 4 * math.sqrt(p * (1 - p) / N)
 
 
+@pytest.mark.slow
 def test_noise_does_not_depend_on_the_rest_of_the_diagram():
     alone = noisy(11, stop=2.0)
     extra = """
@@ -287,6 +294,7 @@ connections:
     return u, y
 
 
+@pytest.mark.slow
 def test_bias_adds_exactly_per_channel():
     u, y = sensor(f"bias: [0.1, -0.25], {BIG}", channels=2)
     np.testing.assert_array_equal(y, u + np.array([0.1, -0.25]))

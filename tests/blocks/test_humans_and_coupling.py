@@ -253,6 +253,7 @@ blocks:
     return path
 
 
+@pytest.mark.slow
 def test_recorded_force_interpolates_like_numpy(tmp_path, monkeypatch):
     path = write_recording(tmp_path)
     monkeypatch.chdir("/")  # the CSV path is relative to the YAML file, not the cwd

@@ -33,6 +33,7 @@ connections:
 # ----------------------------------------------------------------- LowPass
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cutoff", [120.0, 50.0])
 def test_lowpass_step_equals_python_control_zoh_and_the_continuous_closed_form(cutoff):
     h = 1e-3
@@ -100,6 +101,7 @@ def _inputs(t):
     return np.vstack([np.sin(2 * math.pi * 3.0 * t), 0.5 * np.sin(2 * math.pi * 11.0 * t + 0.4)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("D", [0.0, 0.7])
 def test_two_channel_state_space_matches_python_control_forced_response(D, algorithm):
@@ -166,6 +168,7 @@ connections:
 """)
 
 
+@pytest.mark.slow
 def test_lti_with_d_zero_breaks_a_loop_and_with_d_nonzero_closes_an_algebraic_one():
     assert lti_loop(0.0).run().status == "ok"
     with pytest.raises(cosim.DiagramError, match="algebraic loop"):
@@ -179,6 +182,7 @@ LOOP_BUG = (
     "x_1 = 0 instead of Bd, the loop lags one step")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_lti_in_a_feedback_loop_is_the_closed_loop_difference_equation(algorithm):
     r = lti_loop(0.0, algorithm).run()

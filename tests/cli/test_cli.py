@@ -90,6 +90,7 @@ def broken(tmp_path) -> Path:
 
 # ============================================================================ run
 
+@pytest.mark.slow
 def test_run_writes_the_time_series_and_run_json(tmp_path, capsys, oscillator):
     out = tmp_path / "out"
     assert main(["run", str(OSC), "--out", str(out)]) == 0
@@ -191,6 +192,7 @@ def test_run_into_an_existing_empty_out_is_fine(tmp_path, capsys):
     assert run_json(out)["samples"] == 101
 
 
+@pytest.mark.slow
 def test_a_failing_run_exits_1_and_keeps_what_was_recorded(tmp_path, capsys, fault):
     out = tmp_path / "out"
     assert main(["run", str(fault), "--out", str(out)]) == 1
@@ -353,6 +355,7 @@ def cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_exit_codes_seen_by_the_shell(tmp_path, broken, fault):
     ok = cli("validate", str(OSC))
     assert ok.returncode == 0, ok.stderr
@@ -373,6 +376,7 @@ def test_exit_codes_seen_by_the_shell(tmp_path, broken, fault):
     assert "usage:" in usage.stderr
 
 
+@pytest.mark.slow
 def test_audit_recomputes_the_recorded_audit_and_report_rebuilds_the_reports(tmp_path):
     import json
     out = tmp_path / "run"
@@ -387,6 +391,7 @@ def test_audit_recomputes_the_recorded_audit_and_report_rebuilds_the_reports(tmp
     assert (out / "report.html").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_audit_exits_1_when_a_check_fails(tmp_path):
     diagram = tmp_path / "negative.yaml"
     diagram.write_text("""

@@ -119,6 +119,7 @@ def local_sweep(tmp_path_factory):
     return frame, out, time.perf_counter() - t0
 
 
+@pytest.mark.slow
 def test_a_2x2_sweep_on_a_local_cluster_gives_4_ok_rows_and_its_files(local_sweep):
     frame, out, _wall = local_sweep
     assert len(frame) == 4
@@ -153,6 +154,7 @@ def _wait_for(path: Path, seconds: float = 60.0) -> dict:
     raise TimeoutError(f"no scheduler file {path} after {seconds} s")
 
 
+@pytest.mark.slow
 def test_the_same_sweep_on_a_scheduler_and_worker_processes_gives_identical_rows(
         local_sweep, tmp_path):
     dask = Path(sys.executable).parent / "dask"
@@ -210,6 +212,7 @@ def test_the_same_sweep_on_a_scheduler_and_worker_processes_gives_identical_rows
                 proc.wait()
 
 
+@pytest.mark.slow
 def test_failures_and_timeouts_are_rows_and_the_others_are_kept(tmp_path):
     # The sweep section of the file gives the axes: the event sets m = 1 (harmless)
     # or m = 0 (the FMU fails at 0.2 s); a 200 s run on the Python loop does not
@@ -247,6 +250,7 @@ sweep:
     assert frame["wall_time_s"].max() < 10.0
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
     real, seen = sweep_run._outcome, []
 
@@ -270,6 +274,7 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
     assert np.isnan(frame["residual_J:plant_coupling"][2])
 
 
+@pytest.mark.slow
 def test_cosim_sweep_is_callable_and_returns_the_rows(tmp_path):
     import pandas as pd
 

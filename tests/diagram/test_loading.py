@@ -65,6 +65,7 @@ connections:
 
 # ============================================================================ include:
 
+@pytest.mark.slow
 def test_include_merges_the_base_and_the_including_file_wins(tmp_path):
     write(tmp_path, "base.yaml", CHAIN)
     top = write(tmp_path, "top.yaml", """
@@ -253,6 +254,7 @@ def sine_sum(k: np.ndarray, theta: float) -> np.ndarray:
     return np.sin(k * theta / 2) * np.sin((k - 1) * theta / 2) / math.sin(theta / 2)
 
 
+@pytest.mark.slow
 def test_use_swaps_the_block_definition_and_the_results_follow(tmp_path, parts):
     h = 0.01
     k = np.arange(101)
@@ -424,6 +426,7 @@ def test_a_time_stop_override_changes_the_number_of_samples(chain):
     assert r["integ.y"][-1] == pytest.approx(2.0 * 2.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["connections.0.gain", "connections[0].gain"])
 def test_a_list_index_override(chain, key):
     assert parse_path(key) == ("connections", 0, "gain")
@@ -595,6 +598,7 @@ def test_a_vector_for_a_scalar_parameter_is_refused():
         d.plan().close()
 
 
+@pytest.mark.slow
 def test_the_valid_diagram_of_the_property_test_is_valid():
     r = cosim.loads(VALID).run()
     assert r.ok and r.columns == ["src.y", "integ.y"]

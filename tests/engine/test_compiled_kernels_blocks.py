@@ -182,6 +182,7 @@ def test_every_library_block_type_has_a_case():
     assert set(library_types()) == {c[0] for c in CASES}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[case_id(c) for c in CASES])
 def test_compiled_kernels_give_the_interpreted_bits(case, files):
     name, params, step, draw, events = case

@@ -78,6 +78,7 @@ cosim.register_block(Blowup)
 cosim.register_block(PlainGain)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fixture", ["msd_path", "msd3_path"])
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_fmus_with_events_integers_and_booleans_give_the_same_bits(fixture, algorithm,
@@ -102,6 +103,7 @@ events:
     assert np.ptp(fast["b.x"]) > 1e-3  # the chain really moved b
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("substeps", [1, 4])
 def test_model_exchange_fmus_integrated_in_the_compiled_loop_give_the_same_bits(msd_path,
                                                                              substeps):
@@ -122,6 +124,7 @@ events:
     assert np.all(fast["held.x"] == 0.1) and np.ptp(fast["plant.x"]) > 0.1
 
 
+@pytest.mark.slow
 def test_a_model_exchange_error_inside_the_compiled_loop_is_the_same_located_error(msd_path):
     slow, fast = both(f"""
 time: {{start: 0, stop: 1, step: 0.01}}
@@ -135,6 +138,7 @@ events:
     assert_same_bits(slow, fast)
 
 
+@pytest.mark.slow
 def test_native_blocks_multi_rate_groups_and_gains_give_the_same_bits():
     slow, fast = both("""
 time: {start: 0.0, stop: 3.0, step: 0.0005}
@@ -172,6 +176,7 @@ events:
     assert_same_bits(slow, fast)
 
 
+@pytest.mark.slow
 def test_a_non_finite_signal_in_the_compiled_loop_stops_the_run_the_same_way():
     slow, fast = both("""
 time: {start: 0, stop: 2, step: 0.001}
@@ -235,6 +240,7 @@ def test_cosim_run_prints_which_loop_ran_and_run_json_keeps_it(tmp_path, capsys)
         assert (info["compile_time_s"] > 0) == (engine == "compiled")
 
 
+@pytest.mark.slow
 def test_a_second_process_loads_the_loop_from_the_cache(tmp_path):
     env = dict(os.environ, COSIM_CACHE_DIR=str(tmp_path / "cache"))
     script = ("import cosim; d = cosim.load(%r)\n"
@@ -258,6 +264,7 @@ record: {signals: all, every: 1000}
 """
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_compiled_loop_cleanly_and_keeps_what_was_recorded(tmp_path):
     """SIGINT to a process in a long compiled run: status interrupted, samples kept."""
     path = tmp_path / "long.yaml"
@@ -287,6 +294,7 @@ print(r.status, r.engine, r.error.block, r.data.shape[0], r.steps, flush=True)
     assert int(rows) == -(-int(steps) // 1000)
 
 
+@pytest.mark.slow
 def test_outputs_nobody_reads_are_not_read_and_the_rest_is_unchanged(msd_path):
     """b's outputs go nowhere: the compiled loop skips reading them; a is unaffected."""
     text = f"""

@@ -71,6 +71,7 @@ def bounce_times(r) -> np.ndarray:
     return np.unique(r["ball.t_bounce"])[1:]  # -1 before the first
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", ["substeps: 1",
                                    "solver: rk45\n    tolerance: {relative: 1.0e-8}"])
 def test_bounces_are_found_inside_the_step_as_the_closed_form_says(extra):

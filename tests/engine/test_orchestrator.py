@@ -26,6 +26,7 @@ connections:
     return d.run()
 
 
+@pytest.mark.slow
 def test_gauss_seidel_and_jacobi_differ_exactly_as_they_should_on_a_chain():
     h, c = 0.1, 2.0
     gs, jac = chain("gauss-seidel"), chain("jacobi")
@@ -39,6 +40,7 @@ def test_gauss_seidel_and_jacobi_differ_exactly_as_they_should_on_a_chain():
     assert gs.order == ["src", "a", "b"]
 
 
+@pytest.mark.slow
 def test_multi_rate_block_holds_its_outputs_between_its_steps():
     d = cosim.loads("""
 time: {start: 0, stop: 0.1, step: 0.001}
@@ -68,6 +70,7 @@ connections:
     assert np.all(r["sampler.y"][1:5] == r["sampler.y"][0])
 
 
+@pytest.mark.slow
 def test_blocks_coupled_through_distinct_ports_settle_in_one_step(msd_path):
     """msd.x -> gain -> msd.F -> msd.a is no algebraic loop, but needs two passes."""
     d = cosim.loads(f"""
@@ -90,6 +93,7 @@ connections:
     assert np.max(np.abs(x - exact)) < 2e-3 * 0.2
 
 
+@pytest.mark.slow
 def test_timed_events_set_a_parameter_and_an_input(msd_path):
     d = cosim.loads(f"""
 time: {{start: 0, stop: 1, step: 0.01}}
@@ -120,6 +124,7 @@ events:
 """).plan()
 
 
+@pytest.mark.slow
 def test_same_diagram_twice_gives_bit_identical_results(msd_path):
     text = f"""
 time: {{start: 0, stop: 2, step: 0.001}}

@@ -32,6 +32,7 @@ connections:
 """).run()
 
 
+@pytest.mark.slow
 def test_sensor_faults_dropout_stuck_spike_offset():
     r = ramp_through_faults("[{kind: dropout, from: 0.15, to: 0.35}, {kind: stuck, from: 0.45, "
                             "to: 0.65}, {kind: spike, from: 0.8, value: 10.0}, "
@@ -46,6 +47,7 @@ def test_sensor_faults_dropout_stuck_spike_offset():
     np.testing.assert_allclose(y, expected, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_delay_jump_is_a_timed_event_on_the_delay_line():
     r = cosim.loads("""
 time: {start: 0, stop: 1, step: 0.01}
@@ -176,6 +178,7 @@ def mutated(draw):
     return doc
 
 
+@pytest.mark.slow
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=mutated())
 def test_any_mutation_of_a_valid_diagram_is_valid_or_a_located_diagram_error(doc, tmp_path_factory):

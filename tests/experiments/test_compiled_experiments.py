@@ -35,6 +35,7 @@ def test_every_experiment_is_covered():
     assert names == set(EXPERIMENTS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
 def test_the_experiment_gives_the_same_bits_under_both_loops(name):
     diagram = cosim.load(ROOT / "experiments" / f"{name}.yaml")

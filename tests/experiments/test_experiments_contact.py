@@ -143,6 +143,7 @@ def test_fig9_the_350ms_contact_has_the_first_phase_and_the_shape_flywheel_does_
     assert shape.min() >= 0.99 * shape[0] and shape[-1] > shape[0]
 
 
+@pytest.mark.slow
 def test_the_experiment_constants_are_their_stated_derivation(delay35):
     """contact_static.yaml's gains and region C constants follow from cosim.teleop.tuning
     at the contact pose; D_max bounds |F_E| of the 35 ms run (40); E_shape0 covers (78)

@@ -28,6 +28,7 @@ record: [{", ".join("plant." + o for o in OUTPUTS)}]
 """).run()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fixture", ["msd_path", "msd3_path"])
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_single_fmu_matches_fmpy_simulate_fmu(fixture, algorithm, request):
@@ -42,6 +43,7 @@ def test_single_fmu_matches_fmpy_simulate_fmu(fixture, algorithm, request):
         np.testing.assert_allclose(r[f"plant.{name}"], ref[name], rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_model_exchange_integrated_by_the_block_matches_the_closed_form(msd_path):
     r = single(msd_path, step=1e-3, extra=", fmi_type: ModelExchange, substeps: 2")
     m, k, c, x0 = PARAMS["m"], PARAMS["k"], PARAMS["c"], PARAMS["x0"]
@@ -61,6 +63,7 @@ def test_model_exchange_with_rk4_equals_co_simulation_with_the_same_substeps(msd
     np.testing.assert_allclose(me["plant.x"], cs["plant.x"], rtol=0, atol=1e-13)
 
 
+@pytest.mark.slow
 def test_integer_and_boolean_variables_travel(msd_path, msd3_path):
     for path in (msd_path, msd3_path):
         r = cosim.loads(f"""
@@ -75,6 +78,7 @@ record: [free.n_steps, free.moving, held.x, held.moving]
         assert np.all(r["held.x"] == 0.1) and np.all(r["held.moving"] == 0)
 
 
+@pytest.mark.slow
 def test_two_instances_of_one_fmu_are_independent(msd_path):
     r = cosim.loads(f"""
 time: {{start: 0, stop: 1, step: 0.001}}
@@ -112,6 +116,7 @@ def test_fmu_mass_bonded_to_a_native_spring_damper_exchanges_energy_honestly():
     assert abs(total[-1] - 0.125) < 1.25e-4
 
 
+@pytest.mark.slow
 def test_jacobi_coupling_creates_energy_that_gauss_seidel_does_not():
     """A known property of explicit coupling, measured by the bond's two meters."""
     residual = {}

@@ -151,6 +151,7 @@ def test_fmu_with_binary_is_returned_as_is(tmp_path):
     assert resolve_fmu(copy) == copy
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["msd", "msd3"])
 def test_fmu_without_binary_is_rebuilt_from_its_sources(name, tmp_path, monkeypatch):
     """The packaged sources alone are enough to build the FMU again."""

@@ -99,6 +99,7 @@ def test_model_exchange_matches_closed_form(msd):
     assert np.max(np.abs(r["x"] - closed_form(r["time"]))) < 1e-5
 
 
+@pytest.mark.slow
 def test_model_exchange_euler(msd):
     # fmpy's Euler solver steps once per output interval
     r = fmpy.simulate_fmu(msd, fmi_type="ModelExchange", solver="Euler", step_size=1e-6,

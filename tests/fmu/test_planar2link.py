@@ -388,6 +388,7 @@ blocks:
     assert r["master.E_kinetic"][0] != r["slave.E_kinetic"][0]
 
 
+@pytest.mark.slow
 def test_a_sine_block_drives_the_master_through_a_connection():
     r = cosim.loads(f"""
 time: {{start: 0.0, stop: 3.0, step: 0.0002}}

@@ -221,6 +221,7 @@ def test_dissipated_energy_never_decreases_and_closes_the_balance(runs, law):
 
 # ------------------------------------------------------------- wiring and errors
 
+@pytest.mark.slow
 def test_swapping_the_part_in_the_testbed_changes_nothing(fmu):
     diagram = ROOT / "diagrams" / "teleop" / "pd_contact.yaml"
     common = {"time.stop": 2.0}       # the slave meets the wall at about 1.62 s

@@ -157,6 +157,7 @@ class Copy:
         self.block.initialize(t0, t_stop, self.u, self.x, self.p)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(PARAMETER_SETS))
 def test_controller_block_compiled_gives_the_interpreted_bits(name):
     params = PARAMETER_SETS[name]

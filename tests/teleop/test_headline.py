@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 import cosim
 from cosim.sweep.headline import headline
@@ -16,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONTACT = ROOT / "diagrams" / "teleop" / "lee_li_contact.yaml"
 
 
+@pytest.mark.slow
 def test_a_controllers_row_has_its_coordination_error_and_flywheel_times():
     result = cosim.load(CONTACT, {"time.stop": 1.0}).run()
     row = headline(result)

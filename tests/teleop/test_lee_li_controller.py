@@ -174,6 +174,7 @@ def test_one_sample_of_the_ledger_pays_for_its_supply():
 # ------------------------------------------------------------ guidance (PVFC)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sigma", [3.0, 5.0])
 def test_pvfc_turns_v_L_onto_the_normalised_field_without_supplying_energy(tmp_path, sigma):
     E_V = 0.5
@@ -280,6 +281,7 @@ def push_csv(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eta, scaling", [(0.6, 1), (0.3, 1), (0.6, 0)])
 def test_apparent_inertia_is_eta_M_L(tmp_path, push_csv, eta, scaling):
     """A constant force on the master from rest: the coordinated pair accelerates as
@@ -351,6 +353,7 @@ def theorem_runs(tmp_path_factory):
     return get
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["accurate", "model-error", "delay-35ms", "delay-350ms",
                                   "sensor-bias"])
 def test_controller_never_supplies_more_than_it_stored(theorem_runs, case):

@@ -68,6 +68,7 @@ def teleop_reports(teleop, tmp_path_factory):
     return directory, paths
 
 
+@pytest.mark.slow
 def test_teleop_reports_have_the_papers_panels(teleop, teleop_reports):
     _, audit, _ = teleop
     _, (md_path, html_path) = teleop_reports
@@ -95,6 +96,7 @@ def test_teleop_reports_have_the_papers_panels(teleop, teleop_reports):
         assert f"| {name} |" in md and fmt(block["balance_residual_J"]) in md
 
 
+@pytest.mark.slow
 def test_reports_without_rho_or_series_still_draw_every_figure(teleop, tmp_path):
     result, audit, run = teleop
     bare = {k: v for k, v in audit.items() if k != "series"}     # as read from audit.json
@@ -141,6 +143,7 @@ def _table(md: str, title: str) -> dict:
             **{r[0].strip(): [c.strip() for c in r[1:]] for r in body}}
 
 
+@pytest.mark.slow
 def test_a_teleop_report_compares_with_the_paper(teleop_paper, tmp_path):
     result, audit, run = teleop_paper
     assert run["paper"]["figure"] == "Fig. 5"     # run.json carries the paper: section

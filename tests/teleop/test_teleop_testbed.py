@@ -81,6 +81,7 @@ def test_the_force_sensing_delay_switches_on_during_contact(run):
     np.testing.assert_array_equal(delayed[after], filtered[after - lag])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("part, signal", [
     ("diagrams/humans/passive_hand.yaml", "human.x_hand[1]"),
     ("diagrams/humans/impedance_spring_damper.yaml", "human.F[1]"),
@@ -93,6 +94,7 @@ def test_the_human_swaps_with_one_set(part, signal, tmp_path):
     assert signal in pd.read_parquet(out / "timeseries.parquet").columns
 
 
+@pytest.mark.slow
 def test_the_wall_swaps_with_one_set():
     d = cosim.load(DIAGRAM, {"blocks.wall.use": str(ROOT / "diagrams/environments/"
                                                    "wall_hunt_crossley.yaml")})

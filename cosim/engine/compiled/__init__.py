@@ -19,8 +19,10 @@ from cosim.engine.compiled.cache import load_loop
 from cosim.engine.compiled.codegen import generate
 from cosim.engine.compiled.fmi_calls import FUNCTIONS
 from cosim.engine.observers import make_observers
-from cosim.engine.runtime import CHECK_EVERY, ProgressBar, apply_event, check_finite
-from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable, SimulationError
+from cosim.engine.runtime import (
+    CHECK_EVERY, ProgressBar, apply_event, check_finite, drop_non_finite, stopped_by,
+)
+from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable
 from cosim.result import Recording
 
 __all__ = ["CompiledLoop", "NotCompilable", "prepare", "run_compiled"]
@@ -149,22 +151,13 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
                     bar.show(times[n - 1])
         if cursor[5]:
             check_finite(plan, recorder, checked)
-    except KeyboardInterrupt:
-        n = loop.sync()
-        status = "interrupted"
-        error = SimulationError("interrupted by the user (Ctrl-C)", _running(plan, cursor,
-                                current), float(times[_at(cursor, n)]), _at(cursor, n))
     except NonFiniteFound as bad:
         status, error = "failed", bad.error
-        recorder.truncate(bad.row)
-        store.truncate(bad.step_row if store is not recorder else bad.row)
-    except Exception as exc:  # a kernel or an FMU call failed: stop cleanly, say where
+        drop_non_finite(bad, recorder, store)
+    except (KeyboardInterrupt, Exception) as exc:  # a kernel or an FMU call failed, Ctrl-C
         n = loop.sync()
-        status = "failed"
         at = _at(cursor, n)
-        error = SimulationError(f"{type(exc).__name__}: {exc}",
-                                _running(plan, cursor, current), float(times[at]), at)
-        error.__cause__ = exc
+        status, error = stopped_by(exc, _running(plan, cursor, current), float(times[at]), at)
     meter.consume(store.rows)
     if bar is not None:
         bar.close(times[min(n, n_steps)])
