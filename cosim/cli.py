@@ -10,17 +10,20 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import tempfile
 import warnings
-import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from cosim.diagram.overrides import split_override
 from cosim.energy.files import audit_run, read_run, write_audit
-from cosim.errors import CosimError, DiagramError, Problem
+from cosim.errors import CosimError, Terminated
 from cosim.info import describe
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
+from cosim.run_folder import RunFolder, default_target
 
 
 def _overrides(items: list[str] | None) -> dict:
@@ -31,15 +34,32 @@ def _overrides(items: list[str] | None) -> dict:
     return out
 
 
-def _default_out(diagram: Path) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{diagram.stem}-{stamp}"
+@contextmanager
+def _signals_stop_the_run():
+    """SIGTERM and SIGHUP stop the run as Ctrl-C does (what was recorded is written)."""
+    def stop(signum, frame):
+        raise Terminated(f"stopped by {signal.Signals(signum).name}")
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
-def _prepare_out(out: Path, force: bool) -> None:
-    if out.exists() and any(out.iterdir()) and not force:
-        raise DiagramError(Problem(f"output directory {out} exists and is not empty",
-                                   suggestion="choose another --out or pass --force"))
+def _claim_folder(out: str | None, diagram: Path, force: bool) -> RunFolder:
+    """The run's folder, checked and locked before the run (see cosim.run_folder)."""
+    if out:
+        return RunFolder(Path(out), force)
+    return RunFolder(default_target(diagram), force, reserved=True)
+
+
+def _rescue(result, fmt: str) -> Path | None:
+    """Save the recording in a fresh folder of the system's temporary directory."""
+    try:
+        return result.save(tempfile.mkdtemp(prefix="cosim-rescue-"), fmt)
+    except OSError:
+        return None
 
 
 def _print_time_shares(seconds: dict) -> None:
@@ -51,21 +71,36 @@ def _print_time_shares(seconds: dict) -> None:
 
 def cmd_run(args) -> int:
     diagram = load(args.diagram, _overrides(args.set))
-    out = Path(args.out) if args.out else _default_out(Path(args.diagram))
-    _prepare_out(out, args.force)
-    result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
-                         engine=args.engine, profile=args.profile, progress=not args.quiet)
-    result.save(out, "csv" if args.csv else "parquet")
-    print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
-          f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
-          f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
-    if result.block_seconds:
-        _print_time_shares(result.block_seconds)
-    passed = True
-    if result.record_every == 1:
-        report = _audit_and_report(out, result.audit(), result.df, result.run_info(),
-                                   not args.no_report)
-        passed = _verdict(report, args.strict)
+    folder = _claim_folder(args.out, Path(args.diagram), args.force)
+    fmt = "csv" if args.csv else "parquet"
+    try:
+        with _signals_stop_the_run():
+            result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
+                                 engine=args.engine, profile=args.profile,
+                                 progress=not args.quiet)
+        print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
+              f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
+              f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
+        if result.block_seconds:
+            _print_time_shares(result.block_seconds)
+        passed = True
+        try:
+            result.save(folder.staging, fmt)
+            if result.record_every == 1:
+                report = _audit_and_report(folder.staging, result.audit(), result.df,
+                                           result.run_info(), not args.no_report)
+                passed = _verdict(report, args.strict)
+            out = folder.commit()
+        except OSError as exc:
+            rescue = _rescue(result, fmt)
+            print(f"error: could not write the run into {folder.target}: {exc}; "
+                  + (f"the recording (time series and run.json) is saved in {rescue}"
+                     if rescue else "the recording could not be saved anywhere"),
+                  file=sys.stderr)
+            return 1
+    finally:
+        folder.discard()
+        folder.release()
     print(f"wrote {out}/")
     if result.error:
         print(f"error: {result.error}", file=sys.stderr)
@@ -121,14 +156,18 @@ def cmd_validate(args) -> int:
 
 def cmd_sweep(args) -> int:
     from cosim.sweep import parse_grid, parse_ranges, run_sweep  # Dask: only for a sweep
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.experiment).stem}-{stamp}"
-    _prepare_out(out, args.force)
-    frame = run_sweep(args.experiment, parse_grid(args.grid), parse_ranges(args.range),
-                      random=args.random, seed=args.seed, scheduler=args.scheduler,
-                      workers=args.workers, out=out, keep_series=args.keep_series,
-                      timeout_s=args.timeout, progress=not args.quiet,
-                      overrides=_overrides(args.set), validate=args.validate)
+    folder = _claim_folder(args.out, Path(args.experiment), args.force)
+    try:
+        frame = run_sweep(args.experiment, parse_grid(args.grid), parse_ranges(args.range),
+                          random=args.random, seed=args.seed, scheduler=args.scheduler,
+                          workers=args.workers, out=folder.staging,
+                          keep_series=args.keep_series, timeout_s=args.timeout,
+                          progress=not args.quiet, overrides=_overrides(args.set),
+                          validate=args.validate)
+        out = folder.commit()
+    finally:
+        folder.discard()
+        folder.release()
     bad = frame[frame["status"] != "ok"]
     print(f"{len(frame)} points: {len(frame) - len(bad)} ok, {len(bad)} not"
           f"{' (interrupted)' if frame.attrs.get('interrupted') else ''}, "

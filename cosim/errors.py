@@ -267,6 +267,27 @@ class RunFilesError(CosimError):
     """A run directory lacks what the audit needs."""
 
 
+class RunFolderError(CosimError):
+    """A run's output folder cannot be used; found before the run starts.
+
+    Attributes
+    ----------
+    suggestion : str or None
+    """
+
+    def __init__(self, message: str, suggestion: str | None = None):
+        super().__init__(message + (f" ({suggestion})" if suggestion else ""))
+        self.suggestion = suggestion
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised in the main thread to stop a run the way Ctrl-C does.
+
+    A ``KeyboardInterrupt`` so that both loops stop at the same place, keep what
+    was recorded and report the run as interrupted; its text names the signal.
+    """
+
+
 class SweepError(CosimError):
     """A sweep cannot start: no distributed package, no workers, bad options."""
 

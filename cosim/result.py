@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.files import atomic_path
+from cosim.files import atomic_path, sha256_of
 
 
 def _jsonable(value):
@@ -165,6 +165,9 @@ class Recording:
     def save(self, directory: str | Path, fmt: str = "parquet") -> Path:
         """Write the time series and ``run.json`` into ``directory``.
 
+        ``run.json`` records the series file's name and sha256 (``files``), so
+        that a folder whose files belong to different runs is recognised.
+
         Parameters
         ----------
         directory : str or Path
@@ -185,8 +188,11 @@ class Recording:
                 self.df.to_parquet(tmp, index=False)
             else:
                 self.df.to_csv(tmp, index=False, float_format="%.17g")
+            digest = sha256_of(tmp)
+        info = self.run_info()
+        info["files"] = {series.name: {"sha256": digest}}
         with atomic_path(directory / "run.json") as tmp:
-            tmp.write_text(json.dumps(self.run_info(), indent=2) + "\n")
+            tmp.write_text(json.dumps(info, indent=2) + "\n")
         return directory
 
     def __repr__(self) -> str:

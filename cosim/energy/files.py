@@ -11,7 +11,7 @@ import pandas as pd
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
 from cosim.errors import RunFilesError
-from cosim.files import atomic_path
+from cosim.files import atomic_path, sha256_of
 
 
 def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
@@ -31,11 +31,21 @@ def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
                             "(written by cosim run)?") from None
     except json.JSONDecodeError as exc:
         raise RunFilesError(f"{info_path} is not valid JSON: {exc}") from None
-    for name, reader in (("timeseries.parquet", pd.read_parquet), ("timeseries.csv", pd.read_csv)):
+    readers = {"timeseries.parquet": pd.read_parquet, "timeseries.csv": pd.read_csv}
+    recorded = info.get("files")  # absent in runs written before cosim recorded hashes
+    for name, reader in readers.items():
         path = directory / name
+        if recorded is not None and name not in recorded:
+            continue
         if path.exists():
+            if recorded is not None and sha256_of(path) != recorded[name]["sha256"]:
+                raise RunFilesError(f"{path} is not the series {info_path} was written with "
+                                    "(its sha256 differs): the folder mixes files of two "
+                                    "runs; rerun the diagram into a fresh --out")
             return info, reader(path)
-    raise RunFilesError(f"{directory} has no timeseries.parquet or timeseries.csv")
+    wanted = " or ".join(recorded) if recorded is not None else \
+        "timeseries.parquet or timeseries.csv"
+    raise RunFilesError(f"{directory} has no {wanted}")
 
 
 def audit_run(info: dict, df: pd.DataFrame) -> dict:

@@ -42,9 +42,9 @@ def stopped_by(exc: BaseException, block: str | None, time: float,
     Ctrl-C is ``"interrupted"``; any other exception (a block's, an FMU's) is
     ``"failed"`` with the exception as the error's cause.
     """
-    if isinstance(exc, KeyboardInterrupt):
-        return "interrupted", SimulationError("interrupted by the user (Ctrl-C)", block,
-                                              time, step)
+    if isinstance(exc, KeyboardInterrupt):  # Ctrl-C, or SIGTERM/SIGHUP as Terminated
+        return "interrupted", SimulationError(str(exc) or "interrupted by the user (Ctrl-C)",
+                                              block, time, step)
     error = SimulationError(f"{type(exc).__name__}: {exc}", block, time, step)
     error.__cause__ = exc
     return "failed", error

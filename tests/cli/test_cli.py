@@ -182,7 +182,7 @@ def test_run_refuses_a_non_empty_out_without_force(tmp_path, capsys):
     assert main(["run", str(OSC), "--out", str(out), "--force"]) == 0
     assert run_json(out)["status"] == "ok"
     assert (out / "timeseries.parquet").exists()
-    assert (out / "keep.txt").read_text() == "precious"
+    assert not (out / "keep.txt").exists()  # --force replaces the folder whole, never merges
 
 
 def test_run_into_an_existing_empty_out_is_fine(tmp_path, capsys):

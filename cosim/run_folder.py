@@ -1,0 +1,153 @@
+"""A run's output folder: all of one run or nothing, never two runs mixed.
+
+``cosim run`` writes a run into a fresh staging folder beside its target
+(``.NAME.XXXX.partial``) and moves the folder into place whole when every file
+is written. With ``--force`` the previous folder is moved aside and deleted
+only after the new one is in place, so no file of an older run survives next
+to a newer one. A lock beside the target (``.NAME.lock``, held with
+``flock`` for the whole run) makes a second run aimed at the same folder fail
+at once instead of overwriting the first; a default folder name is reserved by
+creating it exclusively, so two runs started in the same second get two
+folders. Every check that can fail (the target is a file, it is not empty, its
+parent cannot be written) is made before the run starts.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from cosim.errors import RunFolderError
+
+
+def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
+    """``runs/NAME-YYYYmmdd-HHMMSS`` (``-2``, ``-3``, ... when taken), created empty.
+
+    The folder is created exclusively, so two runs started in the same second
+    never share one.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    stem = f"{diagram.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    for n in range(1, 10_000):
+        candidate = root / (stem if n == 1 else f"{stem}-{n}")
+        try:
+            candidate.mkdir()
+            return candidate
+        except FileExistsError:
+            continue
+    raise RunFolderError(f"no free folder name {root / stem}-N")
+
+
+class RunFolder:
+    """The target folder of one run, claimed before the run and filled at its end.
+
+    Parameters
+    ----------
+    target : Path
+        Where the run's files end up.
+    force : bool
+        Replace a target that holds files (an older run) as a whole.
+    reserved : bool
+        The target is an empty folder made for this run (:func:`default_target`):
+        removed again if the run writes nothing.
+
+    Raises
+    ------
+    RunFolderError
+        If the target is a file, holds files and ``force`` is not given, another
+        run is writing it, or its parent folder cannot be written.
+    """
+
+    def __init__(self, target: Path, force: bool = False, reserved: bool = False):
+        self.target = Path(target)
+        self.force = force
+        self.reserved = reserved
+        self.staging = None
+        parent = self.target.parent
+        if self.target.exists() and not self.target.is_dir():
+            raise RunFolderError(f"--out {self.target} is a file, not a folder",
+                                 "name a folder (it is created)")
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunFolderError(f"cannot create the folder {parent}: {exc.strerror}") from None
+        self._lock = self._acquire_lock()
+        try:
+            if self.target.is_dir() and any(self.target.iterdir()) and not force:
+                raise RunFolderError(f"output directory {self.target} exists and is not empty",
+                                     "choose another --out or pass --force")
+            try:
+                self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.",
+                                                     suffix=".partial", dir=parent))
+                umask = os.umask(0)
+                os.umask(umask)
+                os.chmod(self.staging, 0o777 & ~umask)  # mkdtemp makes 0700; runs are shared
+            except OSError as exc:
+                raise RunFolderError(f"cannot write into {parent}: {exc.strerror}",
+                                     "choose an --out on a writable disk") from None
+        except BaseException:
+            self.discard()
+            self.release()
+            raise
+
+    def _acquire_lock(self) -> int:
+        """An exclusive flock on ``.NAME.lock`` beside the target, held until release."""
+        path = self.target.parent / f".{self.target.name}.lock"
+        while True:
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError as exc:
+                raise RunFolderError(f"cannot write into {self.target.parent}: "
+                                     f"{exc.strerror}",
+                                     "choose an --out on a writable disk") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise RunFolderError(f"another cosim run is writing {self.target}",
+                                     "wait for it, or choose another --out") from None
+            try:  # the file may have been unlinked by the run that held it
+                if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                    self._lock_path = path
+                    return fd
+            except FileNotFoundError:
+                pass
+            os.close(fd)
+
+    def commit(self) -> Path:
+        """Move the staging folder into place as a whole; returns the target."""
+        if self.target.is_dir() and any(self.target.iterdir()):
+            old = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".old",
+                                        dir=self.target.parent))
+            os.replace(self.target, old / "run")
+            os.replace(self.staging, self.target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(self.staging, self.target)  # over an empty folder or none
+        self.staging = None
+        return self.target
+
+    def discard(self) -> None:
+        """Remove the staging folder, and a reserved target, unless committed."""
+        if self.staging is not None:
+            shutil.rmtree(self.staging, ignore_errors=True)
+            self.staging = None
+            if self.reserved:
+                try:
+                    self.target.rmdir()
+                except OSError:
+                    pass
+
+    def release(self) -> None:
+        """Give up the lock (and its file); safe to call twice."""
+        if self._lock is not None:
+            try:
+                os.unlink(self._lock_path)
+            except (OSError, AttributeError):
+                pass
+            os.close(self._lock)
+            self._lock = None
