@@ -25,10 +25,10 @@ from cosim.diagram.located import (
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
 from cosim.diagram.schema import block_source_problems, check_schema
+from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError, Location, Problem, ProblemCollector
 
 #: The longest run, in base steps, that a diagram may ask for.
-MAX_STEPS = 1e9
 
 #: Lists an including file adds to rather than replaces.
 LISTS_THAT_ADD_UP = (("connections",), ("bonds",), ("events",))
@@ -119,16 +119,10 @@ def _time_problems(doc: LocatedDoc) -> list[Problem]:
                                     doc.where(("time", key)), ("time", key)))
     if problems or stop is None or step is None or step <= 0:
         return problems
-    if (stop - start) / step > MAX_STEPS:
-        problems.append(Problem(
-            f"{(stop - start) / step:.3g} base steps of {step} s: more than {MAX_STEPS:.0e}",
-            doc.where(("time", "stop")), ("time", "stop"),
-            "shorten the run or lengthen time.step"))
-        return problems
-    if stop <= start:
-        problems.append(Problem(f"stop time {stop} is not after start time {start}",
-                                doc.where(("time", "stop")), ("time", "stop"),
-                                "time.stop must be greater than time.start"))
+    wrong = grid_problem(start, stop, step)
+    if wrong is not None:
+        key = "step" if wrong[0].startswith("float64") else "stop"
+        problems.append(Problem(wrong[0], doc.where(("time", key)), ("time", key), wrong[1]))
         return problems
     n = (stop - start) / step
     if abs(n - round(n)) > 1e-9 * max(1.0, n):

@@ -27,6 +27,7 @@ from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import UnknownBlockType, block_type
 from cosim.diagram.located import relative_to_source
 from cosim.diagram.model import Diagram
+from cosim.diagram.time_grid import grid_problem
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
@@ -136,11 +137,12 @@ class Plan:
         t = self.diagram.time
         self.start, self.base_step = t.start, t.step
         self.stop = t.stop if stop_time is None else float(stop_time)
+        wrong = grid_problem(self.start, self.stop, self.base_step)
+        if wrong is not None:  # a stop time given with the run (the YAML's was checked)
+            message = wrong[0].replace("time.stop is", "the stop time is")
+            raise DiagramError(Problem(message, self.diagram.where(("time", "stop")),
+                                       ("time", "stop"), wrong[1]))
         n = (self.stop - self.start) / self.base_step
-        if self.stop <= self.start:
-            raise DiagramError(Problem(f"stop time {self.stop} is not after the start time "
-                                       f"{self.start}", self.diagram.where(("time", "stop")),
-                                       ("time", "stop")))
         if abs(n - round(n)) > 1e-9 * max(1.0, n):
             raise DiagramError(Problem(
                 f"the run length {self.stop - self.start} s is not an integer multiple of the "
