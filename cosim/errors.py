@@ -88,6 +88,16 @@ class Problem:
         return f"{where}{at}{self.message}{hint}"
 
 
+#: The most characters of a value an error message quotes.
+SHOWN_CHARS = 80
+
+
+def shown(value: object, limit: int = SHOWN_CHARS) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a message never quotes a whole file)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
+
+
 class CosimError(Exception):
     """Base class of every error this package raises on purpose."""
 

@@ -51,8 +51,34 @@ class LocatedDoc:
         return self.locations.get((), Location(self.file))
 
 
-def _plain(node: Any, path: Path_, file: str, locations: dict) -> Any:
+#: The most values (mappings, lists, scalars) a document may expand to. YAML aliases
+#: repeat a node each time they are used, so nine nested aliases of nine items each
+#: expand a short file to 387 million values: an alias bomb stops here.
+MAX_VALUES = 1_000_000
+
+
+class _Budget:
+    """Counts the values converted so far; refuses the one past :data:`MAX_VALUES`."""
+
+    def __init__(self, file: str):
+        self.file, self.left = file, MAX_VALUES
+
+    def take(self, path: Path_, locations: dict) -> None:
+        self.left -= 1
+        if self.left < 0:
+            # the top-level key that expands: an alias's own line is its anchor's
+            top = path[:1]
+            where = locations.get(top) or Location(self.file)
+            raise DiagramError(Problem(
+                f"the document expands to more than {MAX_VALUES:,} values (YAML aliases "
+                "repeat the node they name each time they are used)", where, top,
+                "use fewer or less deeply nested aliases (*name), or split the data into "
+                "files"))
+
+
+def _plain(node: Any, path: Path_, file: str, locations: dict, budget: _Budget) -> Any:
     """Convert ruamel's round-trip nodes to plain data, recording locations."""
+    budget.take(path, locations)
     if isinstance(node, CommentedMap):
         out = {}
         for key, value in node.items():
@@ -62,7 +88,7 @@ def _plain(node: Any, path: Path_, file: str, locations: dict) -> Any:
                 locations[key_path] = Location(file, line + 1, col + 1)
             except (KeyError, TypeError):
                 locations[key_path] = locations.get(path, Location(file))
-            out[str(key)] = _plain(value, key_path, file, locations)
+            out[str(key)] = _plain(value, key_path, file, locations, budget)
         return out
     if isinstance(node, CommentedSeq):
         out = []
@@ -73,7 +99,7 @@ def _plain(node: Any, path: Path_, file: str, locations: dict) -> Any:
                 locations[item_path] = Location(file, line + 1, col + 1)
             except (KeyError, TypeError, IndexError):
                 locations[item_path] = locations.get(path, Location(file))
-            out.append(_plain(value, item_path, file, locations))
+            out.append(_plain(value, item_path, file, locations, budget))
         return out
     if isinstance(node, str):
         return str(node)
@@ -113,7 +139,7 @@ def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
     except YAMLError as exc:  # pragma: no cover - ruamel raises marked errors for syntax
         raise DiagramError(Problem(f"malformed YAML: {exc}", Location(file))) from None
     locations = {(): Location(file, 1, 1)}
-    data = _plain(node, (), file, locations)
+    data = _plain(node, (), file, locations, _Budget(file))
     return LocatedDoc(data if data is not None else {}, locations, file)
 
 

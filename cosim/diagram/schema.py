@@ -16,7 +16,7 @@ from __future__ import annotations
 import jsonschema
 
 from cosim.diagram.located import LocatedDoc
-from cosim.errors import Problem, choices, did_you_mean
+from cosim.errors import Problem, choices, did_you_mean, shown
 from cosim.plugins import Registry
 
 _number = {"type": "number"}
@@ -244,31 +244,31 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
     if error.validator == "required":
         return error.message.replace("is a required property", "is required here"), None, path
     if error.validator == "propertyNames" or "propertyNames" in error.schema_path:
-        return (f"block name {error.instance!r} is not an identifier",
+        return (f"block name {shown(error.instance)} is not an identifier",
                 "use letters, digits and underscores, starting with a letter",
                 path + (error.instance,))
     if error.validator in ("exclusiveMinimum", "minimum"):
-        return f"{error.instance!r} must be > 0" if error.validator == "exclusiveMinimum" \
-            else f"{error.instance!r} is below the minimum {error.validator_value}", None, path
+        return f"{shown(error.instance)} must be > 0" if error.validator == "exclusiveMinimum" \
+            else f"{shown(error.instance)} is below the minimum {error.validator_value}", None, path
     in_port_ref = path and (path[-1] in ("from", "to") or
                             (len(path) >= 2 and path[-2] == "between"))
     if error.validator == "pattern" and in_port_ref:
-        return (f"{error.instance!r} is not a port reference",
+        return (f"{shown(error.instance)} is not a port reference",
                 "write it as BLOCK.PORT, e.g. plant.F or arm.q[0]", path)
     if error.validator == "enum":
         hint = did_you_mean(str(error.instance), [str(v) for v in error.validator_value])
-        return (f"{error.instance!r} is not one of {error.validator_value}", hint, path)
+        return (f"{shown(error.instance)} is not one of {error.validator_value}", hint, path)
     if error.validator == "oneOf" and path and path[-1] == "record":
         return ("record must be 'all', a list of signals, or a mapping with "
                 "'signals' and 'every'", None, path)
     if error.validator == "oneOf" and len(path) == 2 and path[0] == "events":
         return ("an event sets exactly one of 'parameter' or 'input'", None, path)
     if error.validator == "anyOf" and "description" in error.schema and path:
-        return (f"{error.schema.get('title', 'value')} {path[-1]} is {error.instance!r}",
+        return (f"{error.schema.get('title', 'value')} {path[-1]} is {shown(error.instance)}",
                 error.schema["description"], path)
     if error.validator == "type":
         return (f"expected {error.validator_value}, got {type(error.instance).__name__} "
-                f"{error.instance!r}", None, path)
+                f"{shown(error.instance)}", None, path)
     return error.message, None, path
 
 
