@@ -51,7 +51,14 @@ SKELETONS = {"2.0": "fmi2_cosim.c", "3.0": "fmi3_cosim.c"}
 #: floating point results identical across machines and FMI versions; ``-flto``
 #: inlines the model's equations into the shared core, which IEEE rounding allows.
 CFLAGS = ("-shared", "-fPIC", "-O2", "-flto", "-std=c99", "-ffp-contract=off",
-          "-fvisibility=hidden", "-Wall", "-Wextra")
+          "-fvisibility=hidden", "-Wall", "-Wextra",
+          # C99 alone hides POSIX functions (strdup, ...): declared, they are not
+          # implicitly int-returning, which truncates pointers and crashes at run time.
+          "-D_POSIX_C_SOURCE=200809L",
+          # What compiles but cannot run correctly is an error, not a warning.
+          "-Werror=implicit-function-declaration", "-Werror=implicit-int",
+          "-Werror=int-conversion", "-Werror=incompatible-pointer-types",
+          "-Werror=return-type")
 LIBS = ("-lm",)
 #: Bump when the packaging changes, to invalidate cached FMUs.
 BUILDER_VERSION = "1"

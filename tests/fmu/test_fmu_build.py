@@ -7,6 +7,7 @@ import ctypes
 import re
 import shutil
 import subprocess
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -237,3 +238,30 @@ def test_cache_dir_default(monkeypatch):
     assert build.cache_dir() == Path.home() / ".cache" / "cosim" / "fmus"
     monkeypatch.setenv("COSIM_CACHE_DIR", "/some/where")
     assert build.cache_dir() == Path("/some/where")
+
+
+@pytest.mark.slow
+def test_a_posix_function_is_declared_so_its_pointer_survives(tmp_path):
+    """strdup under -std=c99 alone is implicitly int: the pointer would be cut to 32 bits."""
+    src = copy_msd(tmp_path)
+    model_c = src / "sources" / "msd_model.c"
+    model_c.write_text(model_c.read_text().replace(
+        "#include <math.h>\n", "#include <math.h>\n#include <stdlib.h>\n#include <string.h>\n")
+        + '\nchar *cosim_test_label(void) { return strdup("msd"); }\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # not even a compiler warning
+        built = resolve_fmu(src)
+    assert built.exists()
+
+
+@pytest.mark.slow
+def test_an_implicit_declaration_is_a_build_error_naming_the_source_line(tmp_path):
+    src = copy_msd(tmp_path)
+    model_c = src / "sources" / "msd_model.c"
+    text = model_c.read_text() + "\ndouble cosim_test_use(void) { return undeclared_helper(); }\n"
+    model_c.write_text(text)
+    with pytest.raises(FmuBuildError) as info:
+        resolve_fmu(src)
+    message = str(info.value)
+    assert re.search(r"error: implicit declaration of function .undeclared_helper.", message)
+    assert f"{model_c}:{text.count(chr(10))}:" in message
