@@ -132,7 +132,16 @@ def read_interface(path: str | Path) -> FmuInterface:
     iface = FmuInterface(path, md.fmiVersion, md.guid, md.modelName, ids,
                          n_states=len(md.derivatives),
                          n_event_indicators=md.numberOfEventIndicators or 0)
+    seen: dict[str, int] = {}
     for v in md.modelVariables:
+        if not v.name or v.name in seen:
+            raise FmuError(f"{path}: modelDescription.xml declares "
+                           + (f"the variable name {v.name!r} twice (value references "
+                              f"{seen[v.name]} and {v.valueReference})" if v.name else
+                              f"a variable without a name (value reference "
+                              f"{v.valueReference})")
+                           + "; FMI asks for unique, non-empty names")
+        seen[v.name] = v.valueReference
         if v.causality not in ("input", "output", "parameter"):
             continue
         var = _variable(v)

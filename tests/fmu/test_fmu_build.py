@@ -15,6 +15,7 @@ import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
+import cosim
 from cosim.errors import FmuBuildError, FmuNotFoundError
 from cosim.fmu import build
 from cosim.fmu.build import build_fmu, resolve_fmu
@@ -265,3 +266,21 @@ def test_an_implicit_declaration_is_a_build_error_naming_the_source_line(tmp_pat
     message = str(info.value)
     assert re.search(r"error: implicit declaration of function .undeclared_helper.", message)
     assert f"{model_c}:{text.count(chr(10))}:" in message
+
+
+@pytest.mark.parametrize("name", ["x", ""])
+def test_a_duplicate_or_empty_variable_name_is_a_located_error(tmp_path, name):
+    """Two variables named alike would both be recorded as one column (or as '')."""
+    src = copy_msd(tmp_path)
+    md = src / "modelDescription.xml"
+    text = md.read_text()
+    assert text.count('name="v"') == 1
+    md.write_text(text.replace('name="v"', f'name="{name}"'))
+    diagram = tmp_path / "d.yaml"
+    diagram.write_text(f"time: {{stop: 0.1, step: 0.01}}\nblocks:\n  plant: {{fmu: {src}}}\n")
+    with pytest.raises(cosim.DiagramError) as info:
+        cosim.load(diagram).validate()
+    problem = info.value.problems[0]
+    assert problem.path == ("blocks", "plant", "fmu")
+    assert (f"the variable name {name!r} twice" if name else "a variable without a name") \
+        in problem.message
