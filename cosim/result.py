@@ -18,22 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.files import atomic_path, sha256_of
-
-
-def _jsonable(value):
-    """``value`` with what JSON cannot hold (paths, numpy scalars) as text or lists."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return str(value)
+from cosim.files import atomic_path, jsonable, sha256_of
 
 
 def _versions() -> dict:
@@ -97,7 +82,7 @@ class Recording:
         #: What the experiment says the paper reports (its ``paper:`` section), and every
         #: block's parameters as the YAML gave them (what a report panel may need).
         self.paper = plan.diagram.doc.data.get("paper")
-        self.parameters = {b.name: _jsonable(b.parameters) for b in plan.diagram.blocks}
+        self.parameters = {b.name: jsonable(b.parameters) for b in plan.diagram.blocks}
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
                              if (stats := getattr(b, "solver_stats", lambda: None)())}

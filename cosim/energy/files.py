@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
 from cosim.errors import RunFilesError
-from cosim.files import atomic_path, sha256_of
+from cosim.files import atomic_path, jsonable, sha256_of
 
 
 def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
@@ -62,20 +61,10 @@ def audit_run(info: dict, df: pd.DataFrame) -> dict:
     return audit(df["time"].to_numpy(), lambda c: df[c].to_numpy(), spec)
 
 
-def _plain(value):
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def write_audit(directory: str | Path, result: dict) -> Path:
     """Write ``audit.json`` (everything but the time series) atomically."""
     path = Path(directory) / "audit.json"
     body = {k: v for k, v in result.items() if k != "series"}
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_plain(body), indent=2) + "\n")
+        tmp.write_text(json.dumps(jsonable(body), indent=2) + "\n")
     return path

@@ -17,33 +17,6 @@ from cosim.errors import DiagramError, NotCompilable, Problem
 ENGINES = ("auto", "compiled", "python")
 
 
-def run_with_engine(plan, engine: str = "auto", progress: bool = False,
-                    profile: bool = False):
-    """Run ``plan`` on the chosen loop; the Result says which ran and why.
-
-    Parameters
-    ----------
-    plan : Plan
-    engine : {"auto", "compiled", "python"}
-    progress : bool
-    profile : bool
-        Time every block's calls in the compiled loop (``Result.block_seconds``).
-
-    Returns
-    -------
-    Recording
-        With ``engine`` (``"compiled"`` or ``"python"``), ``engine_note`` (why
-        the Python loop ran, or how the compiled loop was obtained) and
-        ``compile_time`` [s] (0 for the Python loop).
-
-    Raises
-    ------
-    DiagramError
-        If ``engine`` is unknown, or is ``compiled`` and a block cannot be compiled.
-    """
-    return run_chosen(plan, choose_loop(plan, engine, profile), progress)
-
-
 def choose_loop(plan, engine: str = "auto", profile: bool = False):
     """``(loop, note)``: the loop to run ``plan`` with, and why that one.
 
