@@ -116,6 +116,9 @@ CASES = [
     ("Wall", {"point": [0.0, 0.2], "stiffness": 1e5, "damping": 0.5, "exponent": 1.5,
               "law": "hunt_crossley"}, None, wall_inputs([0.0, 0.2], [0.0, 1.0]),
      {150: {"exponent": 2.3}}),
+    # over a road bump crossed in 100 steps, tyre damping on, then stiffer suspension
+    ("QuarterCarWheel", {"c_t": 150.0, "bump_start": 0.05, "bump_duration": 0.1,
+                         "substeps": 3}, None, scaled(0.5), {150: {"k_s": 30000.0}}),
     ("FreeSpace", {}, None, None, {}),
     ("FreeSpace", {"size": 3}, None, None, {}),
     ("IntentHuman", {"stiffness": 300.0, "damping": 10.0, "waypoints": WAYPOINTS,
