@@ -57,12 +57,40 @@ class ConnectionSpec:
 
 
 @dataclass(frozen=True)
+class CouplingSpec:
+    """How a bond's sides exchange effort and flow: ``coupling:`` of a bond or the diagram.
+
+    Attributes
+    ----------
+    method : {"zoh", "nepce", "passivity"}
+        ``zoh``: each side holds the other's sample over the step. ``nepce`` and
+        ``passivity`` correct the effort the admittance side receives (see
+        :mod:`cosim.engine.coupling`).
+    gain : float
+        The fraction of the measured residual removed per step (1: all of it).
+    max_damping : float or None
+        Bound on the damping a correction may apply [effort unit / flow unit].
+    path : tuple
+        YAML path of the ``coupling:`` mapping.
+    """
+
+    method: str
+    gain: float
+    max_damping: float | None
+    path: tuple
+
+
+@dataclass(frozen=True)
 class BondSpec:
-    """Two power ports joined; implies two connections and a power meter."""
+    """Two power ports joined; implies two connections and a power meter.
+
+    ``coupling`` is the bond's own ``coupling:``, else the diagram's, else None (zoh).
+    """
 
     name: str
     ports: tuple[str, str]
     path: tuple
+    coupling: CouplingSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -240,11 +268,23 @@ class Diagram:
 
     @property
     def bonds(self) -> list[BondSpec]:
+        section = self.doc.data.get("coupling") or {}
+        default = _coupling(section, ("coupling",)) if section.get("method") else None
+        by_name = self.coupling_by_bond
         out = []
         for i, b in enumerate(self.doc.data.get("bonds") or []):
             a, c = b["between"]
-            out.append(BondSpec(b.get("name", f"{a}--{c}"), (a, c), ("bonds", i)))
+            path, name = ("bonds", i), b.get("name", f"{a}--{c}")
+            own = _coupling(b.get("coupling"), path + ("coupling",))
+            out.append(BondSpec(name, (a, c), path, own or by_name.get(name) or default))
         return out
+
+    @property
+    def coupling_by_bond(self) -> dict[str, CouplingSpec]:
+        """``coupling.bonds``: bond name -> its coupling (the names are checked by the plan)."""
+        given = (self.doc.data.get("coupling") or {}).get("bonds") or {}
+        return {name: _coupling(value, ("coupling", "bonds", name))
+                for name, value in given.items()}
 
     @property
     def events(self) -> list[EventSpec]:
@@ -276,6 +316,15 @@ class Diagram:
         """sha256 of the resolved diagram (after includes and overrides)."""
         blob = json.dumps(self.doc.data, sort_keys=True, default=str).encode()
         return hashlib.sha256(blob).hexdigest()
+
+
+def _coupling(section: dict | None, path: tuple) -> CouplingSpec | None:
+    """The typed view of a ``coupling:`` mapping found at ``path`` (None if absent)."""
+    if not section:
+        return None
+    damping = section.get("max_damping")
+    return CouplingSpec(section["method"], float(section.get("gain", 1.0)),
+                        float(damping) if damping is not None else None, path)
 
 
 def _audit_group(name: str, group: dict, path: tuple) -> AuditGroup:

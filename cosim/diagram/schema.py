@@ -76,6 +76,27 @@ CONNECTION = {
     },
 }
 
+#: How a bond's two sides exchange effort and flow (see cosim.engine.coupling).
+COUPLING = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["method"],
+    "properties": {
+        "method": {"enum": ["zoh", "nepce", "passivity"]},
+        "gain": {"type": "number", "exclusiveMinimum": 0, "maximum": 2},
+        "max_damping": _positive,
+    },
+}
+
+#: The top-level ``coupling:``: a default for every bond, and per bond by name (for bonds
+#: an included file declares).
+COUPLING_SECTION = {
+    "type": "object",
+    "additionalProperties": False,
+    "properties": {**COUPLING["properties"],
+                   "bonds": {"type": "object", "additionalProperties": COUPLING}},
+}
+
 BOND = {
     "type": "object",
     "additionalProperties": False,
@@ -83,6 +104,7 @@ BOND = {
     "properties": {
         "between": {"type": "array", "items": _port_ref, "minItems": 2, "maxItems": 2},
         "name": {"type": "string", "pattern": r"^[A-Za-z_][A-Za-z0-9_\-]*$"},
+        "coupling": COUPLING,
     },
 }
 
@@ -186,6 +208,7 @@ DIAGRAM = {
                    "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}},
         "connections": {"type": "array", "items": CONNECTION},
         "bonds": {"type": "array", "items": BOND},
+        "coupling": COUPLING_SECTION,
         "record": RECORD,
         "events": {"type": "array", "items": EVENT},
         "audit": AUDIT,

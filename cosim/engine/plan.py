@@ -28,6 +28,7 @@ from cosim.blocks.registry import UnknownBlockType, block_type
 from cosim.diagram.located import relative_to_source
 from cosim.diagram.model import Diagram
 from cosim.diagram.time_grid import grid_problem
+from cosim.engine.coupling import plan_corrections
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
@@ -114,9 +115,10 @@ class Plan:
         try:
             self._timing(stop_time, problems)
             self._instantiate(problems)
+            self._add_corrections(problems)
             layout = build_layout(self.blocks)
             self.layout = layout
-            wiring = Wiring(diagram, layout, problems, self.block_paths)
+            wiring = Wiring(diagram, layout, problems, self.block_paths, self.corrections)
             wiring.meter_ports()
             for spec in diagram.connections:
                 wiring.connect(spec, self.failed)
@@ -197,6 +199,17 @@ class Plan:
                 continue
             self.blocks.append(block)
             self.ratios.append(int(round(step / self.base_step)))
+
+    def _add_corrections(self, problems: ProblemCollector) -> None:
+        """The correction element of every bond whose ``coupling:`` asks for one."""
+        #: Bond name -> CorrectedBond (see cosim.engine.coupling).
+        self.corrections = plan_corrections(self.diagram, self.blocks, self.ratios,
+                                            self.base_step, problems)
+        paths = {b.name: b.path for b in self.diagram.bonds}
+        for bond, corrected in self.corrections.items():
+            self.blocks.append(corrected.block)
+            self.ratios.append(int(round(corrected.block.step / self.base_step)))
+            self.block_paths[corrected.block.name] = paths[bond]
 
     def _default_step(self, cls, spec, problems: ProblemCollector) -> float:
         """A block type's own rate (a 500 Hz controller), if the base step divides it."""
@@ -342,6 +355,11 @@ class Plan:
         meter = [int(i) for p in layout.ports for i in np.concatenate([p.effort, p.flow])]
         self.meter_index = np.array(sorted(set(meter)), dtype=np.intp)
         energy = [p.exact_energy for p in layout.ports if p.exact_energy is not None]
+        index = {n: i for i, n in enumerate(layout.names)}
+        for corrected in self.corrections.values():  # what a correction did, for the audit
+            for slot in layout.signals[index[corrected.block.name]].values():
+                if slot.direction == "out":
+                    energy.extend(range(slot.start, slot.start + slot.size))
         for b, block in enumerate(self.blocks):
             for name in (block.stored_energy, block.dissipated_energy):
                 if name is not None and name in layout.signals[b]:

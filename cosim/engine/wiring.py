@@ -145,8 +145,11 @@ class Wiring:
     """Resolves a diagram's connections, bonds and power ports onto a layout."""
 
     def __init__(self, diagram: Diagram, layout: Layout, problems: ProblemCollector,
-                 block_paths: dict[str, tuple]):
+                 block_paths: dict[str, tuple], corrections: dict | None = None):
         self.diagram = diagram
+        #: Bond name -> CorrectedBond (cosim.engine.coupling): bonds whose effort path
+        #: runs through a correction block.
+        self.corrections = corrections or {}
         self.layout = layout
         self.problems = problems
         self.block_paths = block_paths
@@ -351,14 +354,39 @@ class Wiring:
         admittance, impedance = (pa, pb) if pa.sign > 0 else (pb, pa)
         slots = {s.start: s for sigs in self.layout.signals for s in sigs.values()}
         n_before = len(self.problems.problems)
-        for src_idx, dst_idx in ((impedance.effort, admittance.effort),
-                                 (admittance.flow, impedance.flow)):
+        for src_idx, dst_idx in self._bond_wires(spec.name, admittance, impedance):
             for i, j in zip(src_idx, dst_idx):
                 sslot = _slot_of(slots, i)
                 dslot = _slot_of(slots, j)
                 self._drive(sslot, [i - sslot.start], dslot, [j - dslot.start], 1.0, spec.path)
         if len(self.problems.problems) == n_before:
             self.layout.bonds.append(Bond(spec.name, tuple(ends), spec.path))
+
+    def _bond_wires(self, bond: str, admittance: MeteredPort, impedance: MeteredPort) -> list:
+        """(source indices, target indices) of a bond's connections in ``s``: the effort
+        from the impedance to the admittance (through the bond's correction block, if
+        it has one, which also reads the flow and both sides' own energy views) and
+        the flow back."""
+        corrected = self.corrections.get(bond)
+        if corrected is None:
+            return [(impedance.effort, admittance.effort), (admittance.flow, impedance.flow)]
+        sigs = self.layout.signals[self.index[corrected.block.name]]
+
+        def elements(name, size):
+            return np.arange(sigs[name].start, sigs[name].start + size)
+
+        def outputs(port, names):
+            own = self.layout.signals[port.block]
+            return np.array([own[n].start for n in names], dtype=int)
+
+        n = admittance.effort.size
+        view_a, view_z = corrected.view_a, corrected.view_z
+        return [(impedance.effort, elements("e", n)),
+                (elements("e_out", n), admittance.effort),
+                (admittance.flow, impedance.flow),
+                (admittance.flow, elements("f", n)),
+                (outputs(admittance, view_a), elements("view_a", len(view_a))),
+                (outputs(impedance, view_z), elements("view_z", len(view_z)))]
 
     # ----------------------------------------------------------------- required inputs
     def check_required(self) -> None:
