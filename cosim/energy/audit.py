@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.energy.checks import GROUP_CHECKS, GroupSeries
-from cosim.energy.spec import AuditSpec, GroupAccount
+from cosim.energy.spec import AuditSpec, GroupAccount, PortAccount
 
 
 def port_energy_series(times: np.ndarray, column, port) -> np.ndarray:
@@ -148,6 +148,7 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
         through = max(ports.through[p] for p in bond.ports)
         net = float(np.max(np.abs(transfer)))
         metered = float(ports.sampled[admittance][-1] + ports.sampled[impedance][-1])
+        peak = int(np.argmax(np.abs(created)))
         out[bond.name] = {
             "ports": list(bond.ports),
             "sides": {"admittance": {"port": admittance, "view": ports.spec[admittance].view},
@@ -155,12 +156,67 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
             "transfer_J": float(transfer[-1]), "net_J": net, "through_J": through,
             "residual_J": residual, "residual_fraction": _fraction(residual, through),
             "metered_residual_J": metered,
+            "peak_created_J": float(created[peak]), "peak_at_s": float(ports.times[peak]),
+            "ecco": _ecco(ports, admittance, impedance, through),
             "checks": {"coupling": {
                 "passed": _within(residual, bond.tolerance, net), "created_J": residual,
                 "fraction_of_through": _fraction(residual, through),
                 "fraction_of_net": _fraction(residual, net), "tolerance": bond.tolerance}},
         }
+        if bond.correction is not None:
+            removed = correction_energy_series(ports.times, ports.column, bond.correction)
+            series[f"correction:{bond.name}"] = removed
+            out[bond.name]["correction"] = _correction_entry(ports, bond.correction, removed,
+                                                             residual)
     return out
+
+
+def correction_energy_series(times: np.ndarray, column, account) -> np.ndarray:
+    """Cumulative energy a bond's correction put into its admittance side [J] (< 0:
+    removed): the held correction effort times the side's flow, metered by the port rule
+    (the trapezoid of a moving flow, the held value of a held one)."""
+    added = PortAccount("correction", "", "", 1.0, account.effort, account.flow,
+                        output_held=account.flow_held)
+    return port_energy_series(times, column, added)
+
+
+def _correction_entry(ports: _Ports, account, removed: np.ndarray, residual: float) -> dict:
+    """What a bond's correction did: energy, damping, when it acted."""
+    damping = ports.column(account.damping)
+    active = np.flatnonzero(damping != 0.0)
+    return {"method": account.method, "gain": account.gain,
+            "max_damping": account.max_damping,
+            "correction_J": float(removed[-1]),
+            "uncorrected_J": residual - float(removed[-1]),
+            "largest_damping": float(np.max(np.abs(damping))),
+            "saturated_fraction": float(np.mean(np.abs(damping) >= account.max_damping)),
+            "active_fraction": active.size / damping.size,
+            "first_active_s": float(ports.times[active[0]]) if active.size else None,
+            "last_active_s": float(ports.times[active[-1]]) if active.size else None,
+            "online_residual_J": float(ports.column(account.online_residual)[-1])}
+
+
+def _ecco(ports: _Ports, admittance: str, impedance: str, through: float) -> dict:
+    """ECCO's energy residual (Sadjina et al. 2017) of a bond at every sample.
+
+    At each communication point t_k the sides' powers, held input of t_k-1 times
+    output of t_k, should cancel; their sum times the step is the energy the step's
+    coupling got wrong. Summed in absolute value over the run and divided by the
+    energy through the bond, it is the bond's error estimate.
+    """
+    residual = np.zeros(ports.times.size - 1)
+    for name in (admittance, impedance):
+        spec = ports.spec[name]
+        held = np.column_stack([ports.column(c) for c in spec.held])
+        out = np.column_stack([ports.column(c) for c in spec.moving])
+        residual += spec.sign * (held[:-1] * out[1:]).sum(axis=1)
+    residual *= np.diff(ports.times)
+    worst = int(np.argmax(np.abs(residual))) if residual.size else 0
+    total = float(np.abs(residual).sum())
+    return {"energy_residual_J": float(residual.sum()), "abs_energy_residual_J": total,
+            "relative_error": _fraction(total, through),
+            "largest_step_J": float(residual[worst]) if residual.size else 0.0,
+            "largest_at_s": float(ports.times[worst + 1]) if residual.size else None}
 
 
 def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
@@ -252,7 +308,9 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
     warnings = [f"{kind}.{name}.{c}" for kind in ("bonds", "blocks")
                 for name, v in entries[kind].items() for c, r in v["checks"].items()
                 if not r["passed"]]
+    ecco = {name: b["ecco"]["relative_error"] for name, b in entries["bonds"].items()}
     entries["summary"] = {"passed": not failed, "failed": failed,
+                          "least_accurate_bond": max(ecco, key=ecco.get) if ecco else None,
                           "checks": sum(len(v["checks"]) for v in entries["groups"].values()),
                           "warnings": warnings, "strict_passed": not failed and not warnings}
     entries["series"] = series

@@ -59,12 +59,44 @@ class PortAccount:
 
 
 @dataclass
+class CorrectionAccount:
+    """The correction element of a bond (:mod:`cosim.engine.coupling`), by column name.
+
+    Attributes
+    ----------
+    method : str
+        ``nepce`` or ``passivity``.
+    gain, max_damping : float
+        As the diagram gives them (max_damping in effort / flow units).
+    effort : list of str
+        Columns of the effort the correction added, held over each step.
+    flow : list of str
+        Columns of the admittance side's flow, which the correction multiplies.
+    flow_held : bool
+        The admittance side's flow is held between samples (a discrete-time block).
+    damping, online_residual : str
+        Columns of the damping applied and of the residual the element measured.
+    """
+
+    method: str
+    gain: float
+    max_damping: float
+    effort: list
+    flow: list
+    flow_held: bool
+    damping: str
+    online_residual: str
+
+
+@dataclass
 class BondAccount:
-    """Two bonded ports; ``tolerance`` is the coupling check's, a fraction of the net transfer."""
+    """Two bonded ports; ``tolerance`` is the coupling check's, a fraction of the net
+    transfer; ``correction`` is there when the bond's coupling corrects it."""
 
     name: str
     ports: list
     tolerance: float = DEFAULT_TOLERANCE
+    correction: CorrectionAccount | None = None
 
 
 @dataclass
@@ -130,9 +162,15 @@ class AuditSpec:
                                         f"'{name}', which no registered check kind computes "
                                         f"({unknown_check_hint(name)})")
         return cls([PortAccount(**p) for p in data["ports"]],
-                   [BondAccount(**b) for b in data["bonds"]],
+                   [_bond_account(b) for b in data["bonds"]],
                    [BlockAccount(**b) for b in data["blocks"]],
                    [GroupAccount(**g) for g in data["groups"]], float(data["base_step"]))
+
+
+def _bond_account(data: dict) -> BondAccount:
+    correction = data.get("correction")
+    return BondAccount(**{**data, "correction": CorrectionAccount(**correction)
+                          if correction else None})
 
 
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -217,7 +255,9 @@ def build_spec(plan) -> AuditSpec:
         ports.append(PortAccount(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind,
                                  mp.sign, [columns[i] for i in mp.held],
                                  [columns[i] for i in mp.moving], exact, mp.output_held, view))
-    bonds = [BondAccount(b.name, [ports[i].name for i in b.ports]) for b in layout.bonds]
+    bonds = [BondAccount(b.name, [ports[i].name for i in b.ports],
+                         correction=_correction_account(plan, b, ports))
+             for b in layout.bonds]
     section: AuditSection = plan.diagram.audit
     _tolerances(plan, section, bonds, blocks, problems)
     groups = [_group(plan, group, ports, bonds, blocks, set(columns), problems)
@@ -225,6 +265,25 @@ def build_spec(plan) -> AuditSpec:
     if problems:
         raise DiagramError(problems)
     return AuditSpec(ports, bonds, blocks, groups, plan.base_step)
+
+
+def _correction_account(plan, bond, ports: list) -> CorrectionAccount | None:
+    """The account of a bond's correction element, or None for a plain (zoh) bond."""
+    corrected = getattr(plan, "corrections", {}).get(bond.name)
+    if corrected is None:
+        return None
+    admittance = next(ports[i] for i in bond.ports if ports[i].sign > 0)
+    name, size = corrected.block.name, len(admittance.held)
+    params = corrected.block.params
+
+    def columns(signal):
+        return [f"{name}.{signal}[{i}]" if size > 1 else f"{name}.{signal}"
+                for i in range(size)]
+
+    return CorrectionAccount(corrected.method, float(params["gain"]),
+                             float(params["max_damping"]), columns("correction"),
+                             list(admittance.moving), admittance.output_held,
+                             f"{name}.damping", f"{name}.residual")
 
 
 def _tolerances(plan, section: AuditSection, bonds, blocks, problems) -> None:
