@@ -85,6 +85,10 @@ class Block:
     power_ports : tuple of PowerPortDecl
     stored_energy, dissipated_energy : str or None
         Names of the outputs carrying stored [J] and dissipated [J] energy.
+    supplied_energy : str or None
+        Name of the output carrying the energy the block's internal sources put in
+        [J] (a road under a tyre, a battery), which its balance adds to what entered
+        through its ports.
     passive_one_port : bool
         Whether stored + dissipated energy is the energy in through the one power port.
     """
@@ -96,6 +100,7 @@ class Block:
     power_ports: ClassVar[tuple[PowerPortDecl, ...]] = ()
     stored_energy: ClassVar[str | None] = None
     dissipated_energy: ClassVar[str | None] = None
+    supplied_energy: ClassVar[str | None] = None
     #: A passive one-port: no internal source, one power port, and the declared stored
     #: plus dissipated energy is exactly what entered through that port. The audit then
     #: takes the block's own view of its port (storage change + dissipation) for the

@@ -172,6 +172,7 @@ class QuarterCarWheel(Block):
                                  flow="v_body", exact_energy="E_port"),)
     stored_energy = "E_stored"
     dissipated_energy = "E_dissipated"
+    supplied_energy = "W_road"
     passive_one_port = False  # the road is a source
 
     def configure(self) -> None:

@@ -59,6 +59,7 @@ BLOCK = {
             "type": "object",
             "additionalProperties": False,
             "properties": {"stored": {"type": "string"}, "dissipated": {"type": "string"},
+                           "supplied": {"type": "string"},
                            "passive_one_port": {"type": "boolean"}},
         },
     },

@@ -25,8 +25,9 @@ one-port block, otherwise the meter.
   the largest |transfer| at any time;
 * blocks: energy delivered (the bond transfer at a bonded port, the exact or
   sampled energy at an open one; the sampled energy where the block's view of the
-  port is its own balance, which would make the check circular) - change of
-  storage - dissipation = balance residual, checked against tolerance x the
+  port is its own balance, which would make the check circular) + energy its
+  internal sources supplied (``Block.supplied_energy``) - change of storage -
+  dissipation = balance residual, checked against tolerance x the
   energy that went through (at least the largest |stored energy|);
 * groups: the weighted supply delivered through the boundary ports and the
   weighted storage at every sample, judged by each of the group's checks, kinds
@@ -228,13 +229,17 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
         stored = ports.column(block.stored)
         dissipated = ports.column(block.dissipated) if block.dissipated else np.zeros(2)
         change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])
-        residual = energy_in - change - lost
+        supplied = ports.column(block.supplied) if block.supplied else np.zeros(2)
+        source = float(supplied[-1] - supplied[0])
+        residual = energy_in + source - change - lost
         through = sum(ports.through[p] for p in block.ports)
         # The energy that went through, floored by the energy the block holds, so that
         # round-off in a block nothing crossed is not a 100 % residual.
-        scale = max(through, abs(change), abs(lost), float(np.max(np.abs(stored))))
+        scale = max(through, abs(change), abs(lost), abs(source),
+                    float(np.max(np.abs(stored))))
         out[block.name] = {
-            "energy_in_J": energy_in, "stored_change_J": change, "dissipated_J": lost,
+            "energy_in_J": energy_in, "supplied_J": source, "stored_change_J": change,
+            "dissipated_J": lost,
             "balance_residual_J": residual, "through_J": through,
             "balance_fraction": _fraction(residual, scale),
             "checks": {"balance": {"passed": _within(residual, block.tolerance, scale),

@@ -101,13 +101,15 @@ class BondAccount:
 
 @dataclass
 class BlockAccount:
-    """A block's ports and energy columns; ``tolerance`` is its balance check's."""
+    """A block's ports and energy columns (``supplied``: its internal sources' energy);
+    ``tolerance`` is its balance check's."""
 
     name: str
     ports: list
     stored: str | None = None
     dissipated: str | None = None
     tolerance: float = DEFAULT_TOLERANCE
+    supplied: str | None = None
 
 
 @dataclass
@@ -235,7 +237,8 @@ def build_spec(plan) -> AuditSpec:
             return f"{block.name}.{name}" if name and name in layout.signals[b] else None
         blocks.append(BlockAccount(block.name, [f"{block.name}.{mp.name}"
                                                 for mp in layout.ports if mp.block == b],
-                                   column(block.stored_energy), column(block.dissipated_energy)))
+                                   column(block.stored_energy), column(block.dissipated_energy),
+                                   supplied=column(getattr(block, "supplied_energy", None))))
         if getattr(block, "passive_one_port", False) and \
                 (len(blocks[-1].ports) != 1 or blocks[-1].stored is None):
             path = plan.block_paths[block.name] + ("energy", "passive_one_port")

@@ -170,6 +170,7 @@ class Plan:
                                      spec.energy.get("dissipated"), spec.vectors,
                                      spec.energy.get("passive_one_port", False),
                                      spec.solver, spec.tolerance)
+                    block.supplied_energy = spec.energy.get("supplied")
                 else:
                     cls = block_type(spec.type)
                     if spec.step is None and cls.default_step is not None:
@@ -361,7 +362,8 @@ class Plan:
                 if slot.direction == "out":
                     energy.extend(range(slot.start, slot.start + slot.size))
         for b, block in enumerate(self.blocks):
-            for name in (block.stored_energy, block.dissipated_energy):
+            for name in (block.stored_energy, block.dissipated_energy,
+                         getattr(block, "supplied_energy", None)):
                 if name is not None and name in layout.signals[b]:
                     energy.append(layout.signals[b][name].start)
         self.record_index = np.union1d(self.record_index,

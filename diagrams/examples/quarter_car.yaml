@@ -12,8 +12,8 @@
 # and its balance is E_port + W_road = change of E_stored + E_dissipated (the road is a
 # source). The coupling, sampled every 1 ms, adds energy of its own: the audit compares
 # the sampled port energy with the wheel's E_port, and cosim.blocks.quarter_car
-# .monolithic_reference gives the uncoupled trajectory. The audit's own balance of the
-# wheel block warns: it counts only energy through ports and cannot see W_road.
+# .monolithic_reference gives the uncoupled trajectory. The wheel declares W_road as its
+# supplied energy, so the audit's balance of the block adds it to what entered the port.
 description: quarter car (chassis Mass + QuarterCarWheel) over a road bump
 time: {start: 0.0, stop: 2.0, step: 0.001}
 blocks:
