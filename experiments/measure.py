@@ -1,17 +1,20 @@
 """Print the figures of the paper's contact experiments, measured from runs of experiments/*.yaml.
 
-Run: python experiments/measure.py [NAME ...]   (default: every contact experiment)
+Run: python experiments/measure.py [--coupling METHOD] [NAME ...]
+(default: every contact experiment, the contact bond under zoh as the YAML says)
 
 For each experiment it prints the coordination error in static contact, the
 Cartesian force ratio against the static prediction from rho and the two
 Jacobians, the contact force spread before and after the delay switches on and
 at the end, when the locked flywheel emptied, and the audit's passivity margins
-(:func:`cosim.teleop.measure.contact_figures`).
+(:func:`cosim.teleop.measure.contact_figures`). ``--coupling nepce`` or
+``--coupling passivity`` runs the same experiments with the slave-wall bond
+corrected (max_damping 1000 N s/m), and prints the energy the bond created.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import cosim
@@ -27,20 +30,29 @@ def run(name: str, overrides: dict | None = None):
     return cosim.load(HERE / f"{name}.yaml", overrides).run()
 
 
-def main(names: list[str]) -> None:
+def main(names: list[str], coupling: str = "zoh") -> None:
+    overrides = {} if coupling == "zoh" else {"coupling": {"bonds": {"contact": {
+        "method": coupling, "max_damping": 1000.0}}}}
     for name in names or CONTACT:
-        r = run(name)
+        r = run(name, overrides)
         fig = measure.contact_figures(r, delay_at=measure.DELAY_AT.get(name),
                                       release=measure.RELEASE[name])
+        bond = r.audit()["bonds"]["contact"]
         drained = f"{fig.drained_s:.2f} s" if fig.drained_s is not None else "never"
         margins = ", ".join(f"{g} {m:.3f} J" for g, m in fig.margins_J.items())
-        print(f"{name}: qE max {fig.qE_max_deg:.4f} deg; force ratio {fig.force_ratio:.3f} "
-              f"(static prediction {fig.predicted_ratio:.3f}); contact force spread before "
-              f"{fig.spread_before_N:.1f} N, after delay {fig.spread_after_N:.1f} N, at the end "
-              f"{fig.spread_end_N:.1f} N; locked flywheel empty: {drained}; audit "
-              f"{'passed' if fig.passed else 'FAILED'} ({margins}); controller generated "
-              f"{fig.generated_over_storage:.2f} x its initial storage")
+        print(f"{name} ({coupling}): qE max {fig.qE_max_deg:.4f} deg; force ratio "
+              f"{fig.force_ratio:.3f} (static prediction {fig.predicted_ratio:.3f}); contact "
+              f"force spread before {fig.spread_before_N:.1f} N, after delay "
+              f"{fig.spread_after_N:.1f} N, at the end {fig.spread_end_N:.1f} N; locked "
+              f"flywheel empty: {drained}; audit {'passed' if fig.passed else 'FAILED'} "
+              f"({margins}); controller generated {fig.generated_over_storage:.2f} x its "
+              f"initial storage; the contact bond created "
+              f"{bond['residual_J'] / bond['net_J']:+.3%} of its net transfer")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*")
+    parser.add_argument("--coupling", choices=["zoh", "nepce", "passivity"], default="zoh")
+    args = parser.parse_args()
+    main(args.names, args.coupling)

@@ -49,6 +49,19 @@ def check_rows(audit: dict) -> list[dict]:
     return rows
 
 
+def bond_notes(bond: dict) -> str:
+    """ECCO's error estimate of a bond and what its correction removed, as a line's tail."""
+    out = ""
+    if "ecco" in bond:
+        out += f"  ECCO {fmt(100 * bond['ecco']['relative_error'])} %"
+    c = bond.get("correction")
+    if c:
+        out += (f"  {c['method']} removed {fmt(-c['correction_J'])} J (damping up to "
+                f"{fmt(c['largest_damping'])}, {fmt(100 * c['saturated_fraction'])} % of "
+                "samples at the bound)")
+    return out
+
+
 def warning_lines(audit: dict) -> list[str]:
     """One line per failed coupling or balance check, with its cure."""
     out = []
@@ -59,7 +72,10 @@ def warning_lines(audit: dict) -> list[str]:
             out.append(f"bond {name}: the sampled coupling {what} {fmt(abs(c['created_J']))} J, "
                        f"{fmt(100 * abs(c['fraction_of_net']))} % of the net transfer "
                        f"(tolerance {fmt(100 * c['tolerance'])} %); cure: a smaller time.step "
-                       f"or a faster rate for the blocks of {' / '.join(b['ports'])}")
+                       f"or a faster rate for the blocks of {' / '.join(b['ports'])}"
+                       + ("" if b.get("correction") or _sampled_side(audit, b)
+                          else ", or a correction on the bond: coupling: {method: passivity, "
+                          "max_damping: ...}"))
     for name, b in audit.get("blocks", {}).items():
         c = b.get("checks", {}).get("balance")
         if c and not c["passed"]:
@@ -68,6 +84,13 @@ def warning_lines(audit: dict) -> list[str]:
                        f"energy through its ports (tolerance {fmt(100 * c['tolerance'])} %)"
                        + _explained_by(audit, name))
     return out
+
+
+def _sampled_side(audit: dict, bond: dict) -> bool:
+    """Whether a side of the bond is a discrete-time block (a correction needs one rate,
+    and a sampled controller usually steps slower than the plant)."""
+    ports = audit.get("ports", {})
+    return any(ports.get(p, {}).get("output") == "held" for p in bond["ports"])
 
 
 def _explained_by(audit: dict, block: str) -> str:
@@ -96,11 +119,17 @@ def audit_tables(audit: dict) -> dict:
         sides = b.get("sides", {})
         views = " / ".join(f"{sides[s]['port']} ({sides[s]['view']})"
                            for s in ("admittance", "impedance") if s in sides)
+        correction = b.get("correction")
         bonds.append([name, views or " / ".join(b["ports"]), fmt(b.get("transfer_J")),
                       fmt(b.get("net_J")), fmt(b["through_J"]), fmt(b["residual_J"]),
-                      fmt(c.get("fraction_of_net")), fmt(b.get("metered_residual_J")),
+                      fmt(c.get("fraction_of_net")), fmt(b.get("peak_created_J")),
+                      fmt(b.get("metered_residual_J")),
+                      fmt(b["ecco"]["relative_error"]) if "ecco" in b else "n/a",
+                      f"{correction['method']}: {fmt(correction['correction_J'])}"
+                      if correction else "zoh",
                       ("PASS" if c["passed"] else "FAIL") if c else "n/a"])
-    blocks = [[name, fmt(b["energy_in_J"]), fmt(b["stored_change_J"]), fmt(b["dissipated_J"]),
+    blocks = [[name, fmt(b["energy_in_J"]), fmt(b.get("supplied_J", 0.0)),
+               fmt(b["stored_change_J"]), fmt(b["dissipated_J"]),
                fmt(b["balance_residual_J"]), fmt(b["balance_fraction"]),
                ("PASS" if b["checks"]["balance"]["passed"] else "FAIL")
                if "checks" in b else "n/a"]
@@ -111,8 +140,9 @@ def audit_tables(audit: dict) -> dict:
         "ports": (["port", "block", "kind", "output", "sampled_J", "exact_J", "view",
                    "view_J"], ports),
         "bonds": (["bond", "admittance / impedance (view)", "transfer_J", "net_J", "through_J",
-                   "created_J", "fraction_of_net", "metered_residual_J", "coupling"], bonds),
-        "blocks": (["block", "energy_in_J", "stored_change_J", "dissipated_J",
+                   "created_J", "fraction_of_net", "peak_created_J", "metered_residual_J",
+                   "ecco_error", "correction_J", "coupling"], bonds),
+        "blocks": (["block", "energy_in_J", "supplied_J", "stored_change_J", "dissipated_J",
                     "balance_residual_J", "fraction_of_through", "balance"], blocks),
     }
 
@@ -134,13 +164,18 @@ AUDIT_SECTIONS = (
     ("bonds", "Bonds",
      ("Transfer = what the admittance side integrated (its view); created = impedance view "
       "+ admittance view, the energy the sampled coupling created (> 0) or destroyed (< 0), "
-      "as a fraction of the net transfer (the largest |transfer|); the coupling check "
-      "passes within its tolerance. Metered residual: both sides' sampled views, which "
-      "under Gauss-Seidel agree by summation by parts and hide the created energy."),
+      "as a fraction of the net transfer (the largest |transfer|), and its largest value "
+      "during the run (peak); the coupling check passes within its tolerance. Metered "
+      "residual: both sides' sampled views, which under Gauss-Seidel agree by summation by "
+      "parts and hide the created energy. ECCO error: the per-step power mismatch at the "
+      "communication points, summed in absolute value over the energy through the bond. "
+      "Correction: the bond's coupling method and the energy its correction put into the "
+      "admittance side (< 0: removed)."),
      "No bonds."),
     ("blocks", "Block balances",
      ("Energy delivered (the bond's transfer at a bonded port; the sampled energy where "
-      "the block's view of the port is its own balance) - change of storage - "
+      "the block's view of the port is its own balance) + energy its internal sources "
+      "supplied - change of storage - "
       "dissipation, as a fraction of the energy through the block's ports."),
      "No block declares its stored energy."),
 )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from cosim.report.blocks import Finding, Section, findings
-from cosim.report.content import (AUDIT_SECTIONS, audit_tables, check_rows, diagram_name, fmt,
+from cosim.report.content import (AUDIT_SECTIONS, audit_tables, bond_notes, check_rows, diagram_name, fmt,
                                   incomplete, run_facts, warning_lines)
 from cosim.report.inputs import ReportInputs
 
@@ -44,7 +44,8 @@ def summary_text(audit: dict, run: dict) -> str:
         c = b.get("checks", {}).get("coupling")
         verdict = f"  coupling {'PASS' if c['passed'] else 'FAIL'}" if c else ""
         net = f" ({fmt(100 * c['fraction_of_net'])} % of net {fmt(b['net_J'])} J)" if c else ""
-        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{verdict}")
+        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{verdict}"
+                     + bond_notes(b))
     blocks = audit.get("blocks", {})
     width = max((len(b) for b in blocks), default=0)
     for name, b in blocks.items():
