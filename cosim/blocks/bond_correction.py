@@ -72,10 +72,11 @@ def step_energies(u, x, p, n):
 
 
 @kernel
-def residual(u, x, p, n):
-    """W: the energy the bond has created up to now [J], both sides into the blocks."""
+def measure(u, x, p, n):
+    """(A's, Z's sampled energy over the last step [J], W: the energy the bond has created
+    up to now [J], both sides into the blocks)."""
     if x[0] == 0.0:
-        return 0.0
+        return 0.0, 0.0, 0.0
     into_a, into_z = step_energies(u, x, p, n)
     if p[4] != 0.0:
         side_a = u[2 * n] + u[2 * n + 1] - x[1]
@@ -85,18 +86,17 @@ def residual(u, x, p, n):
         side_z = u[2 * n + 2] + u[2 * n + 3] - x[2]
     else:
         side_z = x[4] + into_z
-    return side_a + side_z
+    return into_a, into_z, side_a + side_z
 
 
 @kernel
-def damping(u, x, p, n):
-    """(W [J], the damping c [effort/flow] applied over the next step)."""
-    w = residual(u, x, p, n)
+def damping(w, u, p, n):
+    """The damping c [effort/flow] that removes gain x ``w`` over the next step."""
     ff = 0.0
     for i in range(n):
         ff += u[n + i] * u[n + i]
     if ff == 0.0 or (p[0] == 2.0 and w <= 0.0):
-        return w, 0.0
+        return 0.0
     c = p[1] * w / (p[3] * ff)
     if c > p[2]:
         c = p[2]
@@ -104,7 +104,7 @@ def damping(u, x, p, n):
         c = -p[2]
     if p[0] == 2.0 and c < 0.0:
         c = 0.0
-    return w, c
+    return c
 
 
 class BondCorrection(Block):
@@ -188,7 +188,8 @@ class BondCorrection(Block):
     @kernel
     def output(t, u, x, p, y):
         n = (u.shape[0] - 4) // 2
-        w, c = damping(u, x, p, n)
+        _, _, w = measure(u, x, p, n)
+        c = damping(w, u, p, n)
         for i in range(n):
             correction = -c * u[n + i]
             y[i] = u[i] + correction
@@ -200,15 +201,14 @@ class BondCorrection(Block):
     @kernel
     def update(t, h, u, x, p):
         n = (u.shape[0] - 4) // 2
-        _, c = damping(u, x, p, n)
+        into_a, into_z, w = measure(u, x, p, n)
+        c = damping(w, u, p, n)
         if x[0] == 0.0:
             x[0] = 1.0
             x[1] = u[2 * n] + u[2 * n + 1]
             x[2] = u[2 * n + 2] + u[2 * n + 3]
-        else:
-            into_a, into_z = step_energies(u, x, p, n)
-            x[3] += into_a
-            x[4] += into_z
+        x[3] += into_a
+        x[4] += into_z
         for i in range(n):
             x[5 + i] = u[i] + -c * u[n + i]   # the e_out of output(), to the bit
             x[5 + n + i] = u[n + i]

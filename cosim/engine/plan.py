@@ -319,8 +319,16 @@ class Plan:
         rec = self.diagram.record
         self.record_every = rec.every
         columns = layout.columns()
+        index = {n: i for i, n in enumerate(layout.names)}
         if rec.signals is None:
-            self.record_index = np.arange(layout.size)
+            # A correction element's inputs and corrected effort are copies of signals
+            # recorded under the bond's blocks: "all" leaves them out.
+            copies = {i for c in self.corrections.values()
+                      for slot in layout.signals[index[c.block.name]].values()
+                      if slot.direction == "in" or slot.name == "e_out"
+                      for i in range(slot.start, slot.start + slot.size)}
+            self.record_index = np.array([i for i in range(layout.size) if i not in copies],
+                                         dtype=np.intp)
         else:
             chosen: list[int] = []
             index = {n: i for i, n in enumerate(layout.names)}
@@ -356,10 +364,9 @@ class Plan:
         meter = [int(i) for p in layout.ports for i in np.concatenate([p.effort, p.flow])]
         self.meter_index = np.array(sorted(set(meter)), dtype=np.intp)
         energy = [p.exact_energy for p in layout.ports if p.exact_energy is not None]
-        index = {n: i for i, n in enumerate(layout.names)}
         for corrected in self.corrections.values():  # what a correction did, for the audit
             for slot in layout.signals[index[corrected.block.name]].values():
-                if slot.direction == "out":
+                if slot.name in ("correction", "damping", "residual"):
                     energy.extend(range(slot.start, slot.start + slot.size))
         for b, block in enumerate(self.blocks):
             for name in (block.stored_energy, block.dissipated_energy,
