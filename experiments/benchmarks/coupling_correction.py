@@ -166,8 +166,11 @@ def figure(rows: list[dict], path: Path) -> None:
             ax.loglog([r["step_s"] * 1e3 for r in mine],
                       [max(abs(r["created_fraction"]), 1e-9) for r in mine],
                       marker=marker, label=method)
+        steps = sorted({r["step_s"] * 1e3 for r in rows if r["case"] == case})
+        ax.set_xticks(steps, [f"{h:g}" for h in steps])
+        ax.minorticks_off()
         ax.set(title=f"{case}, {algorithm}", xlabel="step h [ms]",
-               ylabel="|created| / net transfer")
+               ylabel="|created| / net transfer (0 drawn at 1e-9)")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].legend()
     fig.savefig(path, dpi=110)
