@@ -180,3 +180,13 @@ def test_the_correction_damping_is_bounded():
     assert np.max(np.abs(damping)) == 0.5
     assert result.audit()["bonds"]["spring_bond"]["correction"]["saturated_fraction"] > 0
     assert math.isfinite(total_energy(result)[-1])
+
+
+def test_a_saved_corrected_run_audits_the_same_from_its_files(tmp_path):
+    from cosim.energy.files import audit_run, read_run
+    result = run(coupled("passivity"))
+    live = result.audit()["bonds"]["spring_bond"]
+    result.save(tmp_path / "run")
+    again = audit_run(*read_run(tmp_path / "run"))["bonds"]["spring_bond"]
+    assert again["correction"] == live["correction"]
+    assert again["ecco"] == live["ecco"] and again["residual_J"] == live["residual_J"]
