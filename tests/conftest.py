@@ -7,15 +7,17 @@ Hypothesis keeps its example database and caches in a temporary folder, not in
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import pytest
 from hypothesis.configuration import set_hypothesis_home_dir
 
+from cosim import scratch
+
 ROOT = Path(__file__).resolve().parents[1]
 
-set_hypothesis_home_dir(tempfile.mkdtemp(prefix="cosim-hypothesis-"))
+# A folder of this process, removed at exit (and by a later run if this one is killed).
+set_hypothesis_home_dir(str(scratch.folder("hypothesis")))
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -13,7 +13,6 @@ in :mod:`cosim.fmu.kinds`.
 from __future__ import annotations
 
 import ctypes
-import shutil
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +24,7 @@ from cosim.fmu.description import FmuInterface, read_interface
 from cosim.fmu.instance import VALUE_KINDS, FmuInstance, pointer, vr_array
 from cosim.fmu.kinds import instance_class, major_version
 from cosim.ports import Parameter, PowerPort, Signal
+from cosim.scratch import folder, remove
 
 _ORDER = {kind: i for i, kind in enumerate(VALUE_KINDS)}
 _INTERFACE_WORDS = {"CoSimulation": "co-simulation", "ModelExchange": "model exchange"}
@@ -269,7 +269,8 @@ class FmuBlock(Block):
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
         # fmpy is imported when an FMU is first bound: it takes about 0.5 s.
         from fmpy import extract
-        self._unzip_dir = extract(str(self.fmu_path))
+        self._unzip_dir = folder("fmu")
+        extract(str(self.fmu_path), unzipdir=self._unzip_dir)
         solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
                       atol=self.atol) if self.model_exchange else {}
         self.instance = self.instance_class(self.iface, self._unzip_dir, self.name, **solver)
@@ -415,6 +416,5 @@ class FmuBlock(Block):
                 self.instance.free()
             finally:
                 self.instance = None
-        if self._unzip_dir:
-            shutil.rmtree(self._unzip_dir, ignore_errors=True)
-            self._unzip_dir = None
+        remove(self._unzip_dir)
+        self._unzip_dir = None

@@ -33,12 +33,9 @@ must be restarted).
 
 from __future__ import annotations
 
-import atexit
 import ctypes
 import os
-import shutil
 import signal
-import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -46,6 +43,7 @@ from pathlib import Path
 
 from cosim.errors import RunAborted, RunTimeout
 from cosim.pipeline import Simulation
+from cosim.scratch import folder
 from cosim.sweep.headline import headline
 
 #: Seconds between two attempts to interrupt a run past its deadline.
@@ -108,8 +106,7 @@ _LOCK = threading.Lock()
 def _worker_dir() -> Path:
     global _DIR
     if _DIR is None or not _DIR.is_dir():
-        _DIR = Path(tempfile.mkdtemp(prefix="cosim-sweep-"))
-        atexit.register(shutil.rmtree, _DIR, True)
+        _DIR = folder("sweep")
     return _DIR
 
 
