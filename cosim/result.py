@@ -62,7 +62,7 @@ class Recording:
         self.wall_time = wall_time
         self.steps = steps
         self.columns = list(plan.record_columns)
-        self.times = plan.times[recorder.steps[:recorder.rows]]
+        self.times = plan.time_at(np.asarray(recorder.steps[:recorder.rows], dtype=np.int64))
         self.data = recorder.data[:recorder.rows]
         names = plan.layout.names
         self.port_energy = {f"{names[p.block]}.{p.name}": float(e)

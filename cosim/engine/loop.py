@@ -70,8 +70,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
         sample is kept in every case.
     """
     s = plan.s
-    times = plan.times.tolist()  # Python floats: cheaper than numpy scalars in the loop
-    steps = [b - a for a, b in zip(times, times[1:])]
+    start, step = plan.start, plan.base_step   # t_n = start + n step (Plan.time_at)
     n_steps = plan.n_steps
     recorder, store, meter = make_observers(plan)
     observers = [recorder] if store is recorder else [recorder, store]
@@ -96,7 +95,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
             current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
         entries = first_pass
         while True:
-            t = times[n]
+            t = start + n * step
             at = n
             while n == next_event:
                 event = events.pop(0)
@@ -126,18 +125,18 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
                 break
             for sl, ratio, gathers, refresh in update_pass:
                 if ratio == 1:
-                    h = steps[n]
+                    h = (start + (n + 1) * step) - t
                 elif n % ratio:
                     continue
                 else:
-                    h = times[min(n + ratio, n_steps)] - t
+                    h = (start + min(n + ratio, n_steps) * step) - t
                 current = sl
                 if gathers:
                     sl.gather(s)
                 sl.update(t, h, sl.u, sl.x, sl.p)
                 if refresh:
                     at = n + 1
-                    sl.output(times[at], sl.u, sl.x, sl.p, sl.y)
+                    sl.output(start + at * step, sl.u, sl.x, sl.p, sl.y)
                     at = n
             current = None
             for observe in see_inputs:
@@ -147,7 +146,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
                 checked = recorder.rows
                 meter.consume(store.rows)
                 if bar is not None:
-                    bar.show(times[n])
+                    bar.show(t)
             n += 1
         check_finite(plan, recorder, checked)
     except NonFiniteFound as bad:
@@ -155,9 +154,9 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
         drop_non_finite(bad, recorder, store)
     except (KeyboardInterrupt, Exception) as exc:  # stop cleanly, say where and when
         status, error = stopped_by(exc, current.block.name if current else None,
-                                   float(times[at]), at)
+                                   plan.time_at(at), at)
     meter.consume(store.rows)
     if bar is not None:
-        bar.close(times[n])
+        bar.close(plan.time_at(n))
     wall = _time.perf_counter() - wall0
     return Recording(plan, recorder, meter, status, error, wall, n)

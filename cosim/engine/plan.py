@@ -151,8 +151,18 @@ class Plan:
                 f"base step {self.base_step} s", self.diagram.where(("time", "stop")),
                 ("time", "stop"), f"use stop = {self.start + math.ceil(n) * self.base_step:g}"))
         self.n_steps = int(round(n))
-        # start + n h, as fmpy computes its communication points.
-        self.times = self.start + np.arange(self.n_steps + 1) * self.base_step
+
+    def time_at(self, n):
+        """t_n = start + n h [s], as fmpy computes its communication points, for a step
+        index or an integer array of them: times are computed, never stored per step."""
+        if isinstance(n, np.ndarray):
+            return self.start + n * self.base_step
+        return self.start + int(n) * self.base_step
+
+    @property
+    def times(self) -> np.ndarray:
+        """Every t_n [s], n = 0 .. n_steps (an array of n_steps + 1: for small plans)."""
+        return self.time_at(np.arange(self.n_steps + 1))
 
     # ----------------------------------------------------------------- blocks
     def _instantiate(self, problems: ProblemCollector) -> None:

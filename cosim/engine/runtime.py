@@ -116,5 +116,5 @@ def check_finite(plan, recorder: Recorder, begin: int) -> None:
     name = plan.record_columns[col]
     value = recorder.data[row, col]
     error = NonFiniteError(f"signal {name} became {value} (not finite)",
-                            name.split(".")[0], float(plan.times[step]), step)
+                            name.split(".")[0], float(plan.time_at(step)), step)
     raise NonFiniteFound(error, first_row, int(recorder.steps[first_row]))

@@ -11,6 +11,8 @@ from cosim.cli import main
 from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError
 
+from ..conftest import ROOT
+
 SINE = """
 time: {{start: {start}, stop: {stop}, step: {step}}}
 blocks:
@@ -59,3 +61,30 @@ def test_a_stop_time_given_with_the_run_is_checked_like_the_yaml(tmp_path, capsy
     assert words in err and "time.stop" in err and f"{path}:" in err
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     assert cosim.load(path).run().status == "ok"
+
+
+def test_times_are_computed_not_stored_per_step():
+    """A plan of 5e8 steps holds no per-step array (it took 8 B per step): validating it
+    allocates megabytes, and t_n is start + n h exactly as the small plan's array says."""
+    import tracemalloc
+    from cosim.engine.plan import Plan
+
+    diagram = cosim.load(ROOT / "diagrams" / "examples" / "oscillator.yaml",
+                         {"time.step": 1e-8, "record": {"signals": [], "every": 1000000}})
+    tracemalloc.start()
+    plan = Plan(diagram)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    try:
+        assert plan.n_steps == 500_000_000
+        assert peak < 50 * 2 ** 20                       # 4 GB before
+        assert plan.time_at(plan.n_steps) == plan.start + plan.n_steps * 1e-8
+    finally:
+        plan.close()
+    small = Plan(cosim.load(ROOT / "diagrams" / "examples" / "oscillator.yaml"))
+    try:
+        n = np.arange(small.n_steps + 1)
+        assert np.array_equal(small.times, small.start + n * small.base_step)
+        assert [small.time_at(int(k)) for k in n[:50]] == list(small.times[:50])
+    finally:
+        small.close()

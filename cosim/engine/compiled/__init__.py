@@ -55,7 +55,7 @@ class CompiledLoop:
         self.profile = loop.args.get("prof")
         self.rows = np.zeros(2, dtype=np.int64)
         self.cursor = np.zeros(6, dtype=np.int64)
-        self.times = np.ascontiguousarray(plan.times)
+        self.grid = np.array([plan.start, plan.base_step])
         self.extra = [loop.args[name] for name in loop.arg_names[10:]]
         module = load_loop(loop.source, loop.key, loop.globals)
         self.function = module.run_chunk
@@ -74,7 +74,7 @@ class CompiledLoop:
     def _args(self, n: int, n_end: int, checked: int) -> list:
         plan = self.plan
         return [np.int64(n), np.int64(n_end), np.int64(plan.n_steps), np.int64(checked),
-                self.times, plan.s, plan.x, plan.p, self.rows, self.cursor, *self.extra]
+                self.grid, plan.s, plan.x, plan.p, self.rows, self.cursor, *self.extra]
 
     def chunk(self, n: int, n_end: int, checked: int) -> int:
         """Run steps from ``n`` until ``n_end``, a check of the recording, or the end."""
@@ -114,7 +114,7 @@ def prepare(plan, profile: bool = False) -> CompiledLoop:
 def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     """Run ``plan`` with its compiled ``loop``; the same contract as ``run_plan``."""
     recorder, store, meter = loop.recorder, loop.store, loop.meter
-    times, cursor = plan.times, loop.cursor
+    time_at, cursor = plan.time_at, loop.cursor
     n_steps = plan.n_steps
     events = list(plan.events)
     status, error = "ok", None
@@ -131,7 +131,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
                 apply_event(plan, event)
-                current.output(times[n], current.u, current.x, current.p, current.y)
+                current.output(time_at(n), current.u, current.x, current.p, current.y)
             current = None
             n_end = events[0].step if events else n_steps + 1
             cursor[0] = -1
@@ -148,7 +148,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
                 checked = recorder.rows
                 meter.consume(store.rows)
                 if bar is not None:
-                    bar.show(times[n - 1])
+                    bar.show(time_at(n - 1))
         if cursor[5]:
             check_finite(plan, recorder, checked)
     except NonFiniteFound as bad:
@@ -157,10 +157,10 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     except (KeyboardInterrupt, Exception) as exc:  # a kernel or an FMU call failed, Ctrl-C
         n = loop.sync()
         at = _at(cursor, n)
-        status, error = stopped_by(exc, _running(plan, cursor, current), float(times[at]), at)
+        status, error = stopped_by(exc, _running(plan, cursor, current), time_at(at), at)
     meter.consume(store.rows)
     if bar is not None:
-        bar.close(times[min(n, n_steps)])
+        bar.close(time_at(min(n, n_steps)))
     wall = _time.perf_counter() - wall0
     result = Recording(plan, recorder, meter, status, error, wall, min(n, n_steps))
     if loop.profile is not None:

@@ -105,7 +105,8 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
         args.update(low.args)
         if isinstance(low, NativeLowering):
             glob.update(low.globals)
-    fixed = ["n", "n_end", "n_steps", "checked", "times", "s", "x", "p", "rows", "cursor"]
+    # grid = [start, step]: t_n = start + n step is computed, never stored per step.
+    fixed = ["n", "n_end", "n_steps", "checked", "grid", "s", "x", "p", "rows", "cursor"]
     arg_names = fixed + list(args)
 
     # Copies go through small compiled helpers: written inline, numba's loops over
@@ -143,14 +144,14 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
     w.add("@njit(cache=True, boundscheck=False)",
           f"def run_chunk({', '.join(arg_names)}):")
     w.depth = 1
-    w.add("sa = s.ctypes.data", "st = 0", "h = 0.0")
+    w.add("sa = s.ctypes.data", "st = 0", "h = 0.0", "t0 = grid[0]", "dt = grid[1]")
     if profile:
         w.add("t_chunk = now(clock, ts)", "t_a = t_chunk")
     for low in lowerings:
         w.add(*low.setup())
     w.add("while n < n_end:")
     w.depth = 2
-    w.add("t = times[n]", "cursor[1] = n", "cursor[4] = n")
+    w.add("t = t0 + n * dt", "cursor[1] = n", "cursor[4] = n")
     for i, ratio, gathers, computes in passes.first:
         calls = gather(i) if gathers else []
         if computes:
@@ -172,13 +173,13 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
     for i, ratio, gathers, refresh in passes.update:
         body = []
         if ratio == 1:
-            body.append("h = times[n + 1] - t")
+            body.append("h = (t0 + (n + 1) * dt) - t")
         else:
-            body.append(f"h = times[min(n + {ratio}, n_steps)] - t")
+            body.append(f"h = (t0 + min(n + {ratio}, n_steps) * dt) - t")
         body.append(f"cursor[0] = {i}")
         calls = (gather(i) if gathers else []) + lowerings[i].update("t", "h")
         if refresh:
-            calls += ["cursor[1] = n + 1"] + lowerings[i].output("times[n + 1]") + \
+            calls += ["cursor[1] = n + 1"] + lowerings[i].output("(t0 + (n + 1) * dt)") + \
                 ["cursor[1] = n"]
         w.block(every(ratio), body + timed(i, calls))
     w.add("cursor[0] = -1")
