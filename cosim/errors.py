@@ -229,6 +229,22 @@ class FmuBuildError(FmuError, RuntimeError):
     """An FMU cannot be built (bad sources, compiler errors, no gcc)."""
 
 
+class FmuLoadError(FmuError):
+    """An FMU's shared library cannot be loaded: truncated, corrupted, for another
+    machine, or it crashes the process that loads it.
+
+    Attributes
+    ----------
+    suggestion : str
+        What to do about it.
+    """
+
+    def __init__(self, message: str, suggestion: str = "rebuild or re-export the FMU (a "
+                 "source FMU: delete its entry in the FMU cache, see fmus/README.md)"):
+        super().__init__(message)
+        self.suggestion = suggestion
+
+
 class FmiCallError(FmuError):
     """An FMI function returned Error or Fatal (or Discard where that is not allowed).
 

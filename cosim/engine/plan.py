@@ -33,7 +33,8 @@ from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebrai
 from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import (
-    CosimError, DiagramError, FmuBuildError, FmuNotFoundError, Problem, ProblemCollector,
+    CosimError, DiagramError, FmiCallError, FmuBuildError, FmuNotFoundError, Problem,
+    ProblemCollector,
     RecordingSizeWarning, choices, did_you_mean,
 )
 from cosim.fmu.block import FmuBlock
@@ -443,9 +444,20 @@ class Plan:
                 any(set(s.feedthrough) & live[i] for s in block.output_signals
                     if s.name in used[i])))
         for slot in self.slots:
-            slot.block.bind(slot.u, slot.x, slot.p, slot.y)
+            self._bind(slot)
             # A block may pick specialised step functions when it binds.
             slot.output, slot.update = slot.block.output, slot.block.update
+
+    def _bind(self, slot: Slot) -> None:
+        """Hand a block its views; an FMU that cannot be loaded or instantiated is a
+        located error."""
+        try:
+            slot.block.bind(slot.u, slot.x, slot.p, slot.y)
+        except (CosimError, OSError) as exc:
+            path = self.block_paths[slot.block.name]
+            path = path + ("fmu",) if isinstance(slot.block, FmuBlock) else path
+            raise DiagramError(Problem(str(exc), self.diagram.where(path), path,
+                                       _fmu_hint(exc))) from None
 
     def _live_inputs(self, layout: Layout) -> list[set[str]]:
         """Per block, the inputs that a connection or an event can change."""
@@ -497,9 +509,14 @@ def _fmu_hint(exc: Exception) -> str | None:
     if isinstance(exc, FmuNotFoundError) or isinstance(exc, FileNotFoundError):
         return ("give a .fmu file or a source-FMU directory (modelDescription.xml and "
                 "sources/); a relative path is read from the YAML file's directory")
-    if isinstance(exc, FmuBuildError):
+    if isinstance(exc, FmiCallError) and "GUID" in str(exc):
+        return ("its modelDescription.xml and its binary come from different builds: "
+                "re-export the FMU (a source FMU: rebuild it)")
+    if isinstance(exc, FmuBuildError) and "no binary" in str(exc):
         return ("the FMU has no binary for this platform and could not be built: it needs "
                 "C sources (sources/) and gcc; see fmus/README.md")
+    if isinstance(exc, FmuBuildError) and "is not an FMU" in str(exc):
+        return "an FMU is a zip archive with modelDescription.xml; export it again"
     return getattr(exc, "suggestion", None)
 
 

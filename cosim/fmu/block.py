@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.block import Block, BlockConfigError
-from cosim.errors import FmuError, choices, did_you_mean
-from cosim.fmu.build import resolve_fmu
+from cosim.errors import FmuError, FmuLoadError, choices, did_you_mean
+from cosim.fmu.binary import check_before_loading
+from cosim.fmu.build import binary_platform, resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
 from cosim.fmu.instance import VALUE_KINDS, FmuInstance, pointer, vr_array
 from cosim.fmu.kinds import instance_class, major_version
@@ -273,7 +274,18 @@ class FmuBlock(Block):
         extract(str(self.fmu_path), unzipdir=self._unzip_dir)
         solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
                       atol=self.atol) if self.model_exchange else {}
-        self.instance = self.instance_class(self.iface, self._unzip_dir, self.name, **solver)
+        identifier = self.iface.model_identifiers[self.fmi_type]
+        inside = f"binaries/{binary_platform(self.iface.fmi_version)}/{identifier}.so"
+        label = f"{self.fmu_path.name} ({inside})"
+        check_before_loading(self._unzip_dir / inside, label)
+        try:
+            self.instance = self.instance_class(self.iface, self._unzip_dir, self.name,
+                                                **solver)
+        except FmuError:
+            raise
+        except Exception as exc:   # fmpy: "Failed to load shared library ..."
+            raise FmuLoadError(f"{label}: the binary cannot be loaded: "
+                               f"{str(exc).rsplit(': ', 1)[-1]}") from None
         self._u = u
         self._x_ptr = pointer(x) if x.size else None
         self._model_exchange = self.model_exchange
