@@ -13,6 +13,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 import time
 import uuid
@@ -37,8 +38,12 @@ INTERRUPTED = "interrupted"
 #: Seconds to wait for the first worker of an external scheduler.
 WORKER_WAIT_S = 120.0
 
+#: Times a point whose worker died is run again on another worker (the embedded
+#: cluster's scheduler; an external one keeps its own distributed.scheduler.allowed-failures).
+RETRIES_AFTER_A_DEATH = 1
+
 #: Leading columns of every sweep table (the swept paths come after ``point``).
-FIXED = ("seed", "status", "wall_time_s")
+FIXED = ("seed", "status", "wall_time_s", "tries")
 
 
 def _distributed():
@@ -56,10 +61,16 @@ def _connect(scheduler: str | None, workers: int | None):
     """(client, cluster or None): an embedded LocalCluster, or a running scheduler."""
     distributed = _distributed()
     if scheduler is None:
-        cluster = distributed.LocalCluster(
-            n_workers=workers or 2, threads_per_worker=1, processes=True,
-            dashboard_address=None, silence_logs=logging.ERROR,
-            preload=["cosim.sweep.worker"])   # its dask_setup: Ctrl-C is the client's
+        import dask
+        # One point per worker at a time, none queued behind it: a worker's death then
+        # counts against the point it was running only.
+        with dask.config.set({"distributed.scheduler.allowed-failures":
+                              RETRIES_AFTER_A_DEATH,
+                              "distributed.scheduler.worker-saturation": 1.0}):
+            cluster = distributed.LocalCluster(
+                n_workers=workers or 2, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR,
+                preload=["cosim.sweep.worker"])   # its dask_setup: Ctrl-C is the client's
         try:
             return distributed.Client(cluster), cluster
         except BaseException:
@@ -100,7 +111,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
     """The sweep table: one row per point, in point order.
 
     Columns: ``point``, one per swept path, ``seed``, ``status``,
-    ``wall_time_s``, then the headline figures in the order first met.
+    ``wall_time_s``, ``tries`` (workers that ran the point: 2 after one died running
+    it), then the headline figures in the order first met.
     A point without an outcome is ``"interrupted"``.
     """
     figures: list[str] = []
@@ -121,6 +133,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
     data["status"] = pd.Series([str(o["status"]) if o else INTERRUPTED for o in got])
     data["wall_time_s"] = pd.Series([o.get("wall_time_s", math.nan) if o else math.nan
                                      for o in got], dtype="float64")
+    # How many workers ran the point: more than 1 when a worker died running it.
+    data["tries"] = pd.Series([o.get("tries", 1) if o else 0 for o in got], dtype="int64")
     for key in order:
         cells = [o.get(key) if o else None for o in got]
         if key.startswith(VERDICTS):
@@ -249,10 +263,13 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
               progress: bool = False) -> tuple[dict, bool]:
     """Run built tasks (:func:`cosim.sweep.experiment.build_tasks`) on a Dask client.
 
-    Each file is scattered once; each task is submitted with only the files it
-    names. Outcomes are gathered as they finish (series written to
-    ``out/series/run_<i>.parquet`` at once). Ctrl-C cancels what has not
-    finished and returns what has.
+    Each file is a task of its own whose result every point that names it
+    depends on: a worker that dies loses nothing the scheduler cannot make
+    again (scattered data would be lost with it, and every point needing it
+    cancelled). A point whose worker died is tried on another worker
+    (:data:`RETRIES_AFTER_A_DEATH`), then becomes a row saying so. Outcomes are
+    gathered as they finish (series written to ``out/series/run_<i>.parquet`` at
+    once). Ctrl-C cancels what has not finished and returns what has.
 
     Returns
     -------
@@ -265,10 +282,11 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
     distributed = _distributed()
     outcomes: dict[int, dict] = {}
     token = uuid.uuid4().hex[:10]
-    # Every file to every worker once (a worker joining later fetches it from a peer).
-    scattered = client.scatter({f"cosim-sweep-file-{sha}": b.data for sha, b in blobs.items()},
-                               hash=False, broadcast=True) if blobs else {}
-    by_sha = {sha: scattered[f"cosim-sweep-file-{sha}"] for sha in blobs}
+    # Every file once per worker that needs it (fetched from a peer that has it); held
+    # as a computed result, so the scheduler makes it again if its worker dies.
+    by_sha = {sha: client.submit(_file_bytes, b.data, key=f"cosim-sweep-file-{token}-{sha}",
+                                 pure=False)
+              for sha, b in blobs.items()}
     futures = []
     index = {}
     for task in tasks:
@@ -282,10 +300,13 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
     if progress and sys.stderr.isatty():
         bar = tqdm(total=len(futures), unit="run", desc="sweep", file=sys.stderr,
                    leave=True, mininterval=0.25)
+    deaths = _WorkerDeaths()
     try:
         for future in distributed.as_completed(futures):
             i = index[future.key]
-            outcomes[i] = _outcome(future, i)
+            outcomes[i] = _outcome(future, i, deaths)
+            if deaths.signals and "tries" not in outcomes[i]:   # retried after a death?
+                outcomes[i]["tries"] = 1 + client.run_on_scheduler(_deaths_of, future.key)
             series = outcomes[i].pop("series", None)
             if series is not None and out is not None:
                 with atomic_path(out / "series" / f"run_{i}.parquet") as tmp:
@@ -300,9 +321,55 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
         _abort(client, [f for f in futures if not f.done()], token)
         return outcomes, True
     finally:
+        deaths.close()
         if bar is not None:
             bar.close()
     return outcomes, False
+
+
+def _deaths_of(key: str, dask_scheduler=None) -> int:
+    """On the scheduler: how many workers died while running task ``key``."""
+    task = dask_scheduler.tasks.get(key)
+    return int(task.suspicious) if task is not None else 0
+
+
+def _file_bytes(data: bytes) -> bytes:
+    """A file's content as a task result (see :func:`run_tasks`)."""
+    return data
+
+
+class _WorkerDeaths(logging.Handler):
+    """The signals that killed worker processes, as the embedded cluster's nannies log
+    them ("Worker process P was killed by signal N"); an external cluster's are in its
+    own logs."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.signals: list[str] = []
+        self.logger = logging.getLogger("distributed.nanny")
+        # The nanny says it at INFO, and the embedded cluster silences its loggers below
+        # ERROR: take the messages here, and pass on what the cluster would have shown.
+        self.saved = self.logger.level, self.logger.propagate
+        self.logger.setLevel(logging.INFO)
+        self.logger.propagate = False
+        self.logger.addHandler(self)
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.levelno >= max(self.saved[0], logging.ERROR) and self.saved[1]:
+            logging.getLogger("distributed").handle(record)
+        text = record.getMessage()
+        if "was killed by signal" in text:
+            number = text.rsplit(" ", 1)[-1]
+            try:
+                self.signals.append(f"signal {number} ({signal.Signals(int(number)).name})")
+            except ValueError:
+                self.signals.append(f"signal {number}")
+
+    def close(self) -> None:
+        self.logger.removeHandler(self)
+        self.logger.setLevel(self.saved[0])
+        self.logger.propagate = self.saved[1]
+        super().close()
 
 
 def _abort(client, futures: list, token: str) -> None:
@@ -314,13 +381,20 @@ def _abort(client, futures: list, token: str) -> None:
         pass
 
 
-def _outcome(future, index: int) -> dict:
+def _outcome(future, index: int, deaths: _WorkerDeaths | None = None) -> dict:
     """The row a future brought back, or one saying why it brought none."""
     try:
         return future.result()
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a worker died (KilledWorker), a key lost
+        if type(exc).__name__ == "KilledWorker":
+            tries = getattr(exc, "allowed_failures", 0) + 1
+            seen = sorted(set(deaths.signals)) if deaths is not None else []
+            how = f": {', '.join(seen)}" if seen else ""
+            return {"index": index, "status": f"worker died{how} (the point ran on {tries} "
+                    f"worker{'s' if tries > 1 else ''}, each died running it)",
+                    "wall_time_s": math.nan, "tries": tries}
         text = str(exc) or "no message"
         return {"index": index, "status": f"worker error: {type(exc).__name__}: {text}",
                 "wall_time_s": math.nan}

@@ -254,8 +254,8 @@ sweep:
 def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
     real, seen = sweep_run._outcome, []
 
-    def outcome_then_ctrl_c(future, index):   # Ctrl-C (SIGINT) once two points are in
-        row = real(future, index)
+    def outcome_then_ctrl_c(future, index, deaths=None):   # Ctrl-C once two points are in
+        row = real(future, index, deaths)
         seen.append(index)
         if len(seen) == 2:
             threading.Timer(0.05, signal.pthread_kill,
@@ -316,3 +316,25 @@ def test_a_block_types_headline_figures_join_the_row_and_sweep_html(monkeypatch)
     page = sweep_html(frame, ["x"], {"experiment": "e.yaml", "seed": 1})
     assert "<figcaption>largest spring-damper force (F_max_N)</figcaption>" in page
     assert '<p class="note">n/a: the run did not finish (its status says why).</p>' in page
+
+
+@pytest.mark.slow
+def test_a_worker_that_dies_fails_its_point_only(tmp_path):
+    """A point that kills its worker (SIGSEGV) is tried once more on another worker and
+    becomes a row saying so; the healthy points finish (scattered FMU bytes were lost
+    with the worker and every other point cancelled)."""
+    exp = _experiment(tmp_path, f"""
+include: {OSCILLATOR}
+time: {{start: 0.0, stop: 0.2, step: 0.0005}}
+blocks:
+  crash: {{type: "tests.cli.crashing_block:SegfaultAt", parameters: {{at: 1.0e9}}}}
+sweep:
+  grid:
+    blocks.crash.parameters.at: [1.0e9, 0.1, 1.0e9, 1.0e9, 1.0e9]
+""")
+    frame = run_sweep(exp, out=tmp_path / "out", workers=2, progress=False)
+    status, tries = frame["status"].tolist(), frame["tries"].tolist()
+    assert status[1].startswith("worker died: signal 11 (SIGSEGV)"), status[1]
+    assert tries[1] == 2
+    assert [status[i] for i in (0, 2, 3, 4)] == ["ok"] * 4
+    assert frame.loc[frame["status"] == "ok", "residual_J:plant_coupling"].notna().all()
