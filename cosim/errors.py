@@ -109,12 +109,16 @@ class DiagramError(CosimError):
     ----------
     problems : list of Problem
         Everything found wrong, in the order found.
+    diagram : Diagram, optional
+        The diagram without what the problems name (unknown keys dropped), when it can
+        still be planned: the later stages then report their problems too.
     """
 
-    def __init__(self, problems: Problem | Sequence[Problem]):
+    def __init__(self, problems: Problem | Sequence[Problem], diagram=None):
         if isinstance(problems, Problem):
             problems = [problems]
         self.problems = list(problems)
+        self.diagram = diagram
         super().__init__(self._render())
 
     def _render(self) -> str:

@@ -19,6 +19,7 @@ from typing import Any, Iterator, Mapping
 
 from cosim.diagram import load as _diagram_load
 from cosim.diagram.model import Diagram
+from cosim.errors import CosimError, DiagramError
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec, build_spec
 from cosim.engine.engines import choose_loop, run_chosen
@@ -167,11 +168,35 @@ class Simulation(Diagram):
 
 
 def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Simulation:
-    """Load a diagram file; see :func:`cosim.diagram.load.load`."""
-    return Simulation.of(_diagram_load.load(path, overrides))
+    """Load a diagram file; see :func:`cosim.diagram.load.load`.
+
+    Raises
+    ------
+    DiagramError
+        With every problem found: a diagram whose only structural mistakes are unknown
+        keys is planned without them, and the plan's problems are reported too.
+    """
+    return _checked(lambda: _diagram_load.load(path, overrides))
 
 
 def loads(text: str, overrides: Mapping[str, Any] | None = None,
           name: str = "<string>") -> Simulation:
     """Load a diagram from YAML text; see :func:`cosim.diagram.load.loads`."""
-    return Simulation.of(_diagram_load.loads(text, overrides, name))
+    return _checked(lambda: _diagram_load.loads(text, overrides, name))
+
+
+def _checked(read) -> Simulation:
+    """``read()`` as a Simulation; a structural error gets the later stages' problems."""
+    try:
+        return Simulation.of(read())
+    except DiagramError as error:
+        if error.diagram is None:
+            raise
+        more = []
+        try:
+            Simulation.of(error.diagram).validate()
+        except DiagramError as later:
+            more = later.problems
+        except CosimError:   # the structural problems are the report; the rest can wait
+            pass
+        raise DiagramError(error.problems + more) from None

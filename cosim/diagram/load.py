@@ -24,9 +24,9 @@ from cosim.diagram.located import (
 )
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
-from cosim.diagram.schema import block_source_problems, check_schema
+from cosim.diagram.schema import block_source_problems, check_schema, without_unknown_keys
 from cosim.diagram.time_grid import grid_problem
-from cosim.errors import DiagramError, Location, Problem, ProblemCollector
+from cosim.errors import DiagramError, Location, Problem
 
 #: The longest run, in base steps, that a diagram may ask for.
 
@@ -177,12 +177,19 @@ def load_doc(doc: LocatedDoc, source: Path | None = None,
     rest = {k: v for k, v in overrides.items() if not _is_swap(k)}
     if rest:
         apply_overrides(doc, rest)
-    collected = ProblemCollector()
-    collected.problems.extend(check_schema(doc))
-    if not collected.problems:
-        collected.problems.extend(block_source_problems(doc))
-        collected.problems.extend(_time_problems(doc))
-    collected.raise_if_any()
+    problems = check_schema(doc)
+    if problems:
+        # Unknown keys hide nothing else: without them the rest is checked too, and the
+        # error carries that diagram for the plan's checks (cosim.pipeline).
+        stripped = without_unknown_keys(doc)
+        if stripped is None:
+            raise DiagramError(problems)
+        more = block_source_problems(stripped) + _time_problems(stripped)
+        raise DiagramError(problems + more,
+                           None if more else Diagram(stripped, source, overrides))
+    problems = block_source_problems(doc) + _time_problems(doc)
+    if problems:
+        raise DiagramError(problems)
     return Diagram(doc, source, overrides)
 
 

@@ -13,6 +13,8 @@ reproduces reports, say) with :func:`register_section` from its plugin
 
 from __future__ import annotations
 
+import copy
+
 import jsonschema
 
 from cosim.diagram.located import LocatedDoc
@@ -314,6 +316,29 @@ def check_schema(doc: LocatedDoc) -> list[Problem]:
         message, hint, path = _describe(error)
         problems.append(Problem(message, doc.where(path), path, hint))
     return problems
+
+
+def without_unknown_keys(doc: LocatedDoc) -> LocatedDoc | None:
+    """A copy of ``doc`` without the keys the schema does not know, if that is all that
+    is wrong with it (then the later stages can still check the rest); else None."""
+    if not isinstance(doc.data, dict):
+        return None
+    validator = jsonschema.Draft202012Validator(diagram_schema())
+    unknown = []
+    for error in validator.iter_errors(doc.data):
+        if error.validator != "additionalProperties":
+            return None
+        allowed = error.schema.get("properties", {})
+        unknown += [tuple(error.absolute_path) + (k,) for k in error.instance
+                    if k not in allowed]
+    data = copy.deepcopy(doc.data)
+    for path in unknown:
+        parent = data
+        for key in path[:-1]:
+            parent = parent[key]
+        parent.pop(path[-1], None)
+    stripped = LocatedDoc(data, dict(doc.locations), doc.file)
+    return stripped if not check_schema(stripped) else None
 
 
 def block_source_problems(doc: LocatedDoc) -> list[Problem]:

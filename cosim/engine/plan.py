@@ -16,6 +16,7 @@ Arrays owned by the plan (each block gets views):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import warnings
@@ -173,7 +174,7 @@ class Plan:
         self.ratios: list[int] = []
         for spec in self.diagram.blocks:
             self.block_paths[spec.name] = spec.path
-            step = spec.step if spec.step is not None else self.base_step
+            spec, step = self._without_unknown_parameters(spec, problems)
             try:
                 if spec.fmu is not None:
                     block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
@@ -211,6 +212,28 @@ class Plan:
                 continue
             self.blocks.append(block)
             self.ratios.append(int(round(step / self.base_step)))
+
+    def _without_unknown_parameters(self, spec, problems: ProblemCollector):
+        """(spec, step): a native block's spec without the parameters its type does not
+        declare, each reported, so that the block still exists and its connections and
+        events are checked too (they do not depend on the misspelt name)."""
+        step = spec.step if spec.step is not None else self.base_step
+        if spec.fmu is not None or not spec.type:
+            return spec, step
+        try:
+            declared = [p.name for p in block_type(spec.type).parameters]
+        except (UnknownBlockType, CosimError):
+            return spec, step
+        unknown = [name for name in spec.parameters if name not in declared]
+        for name in unknown:
+            path = spec.path + ("parameters", name)
+            problems.add(f"{spec.type} has no parameter '{name}'", self.diagram.where(path),
+                         path, did_you_mean(name, declared)
+                         or f"its parameters: {choices(declared)}")
+        if not unknown:
+            return spec, step
+        kept = {k: v for k, v in spec.parameters.items() if k not in unknown}
+        return dataclasses.replace(spec, parameters=kept), step
 
     def _add_corrections(self, problems: ProblemCollector) -> None:
         """The correction element of every bond whose ``coupling:`` asks for one."""

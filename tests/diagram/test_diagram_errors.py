@@ -946,3 +946,42 @@ def test_cli_validate_good_diagram_exits_0(tmp_path):
     assert out.stderr == ""
     assert f"{path}: valid: 4 blocks" in out.stdout
     assert "1 bonds" in out.stdout
+
+
+MANY_MISTAKES = """
+time: {start: 0.0, stop: 1.0, step: 0.001}
+blocks:
+  src: {type: Constant, parameters: {value: 1.0, valu: 2.0}}
+  g: {type: Gain, parameters: {k: 2.0}, colour: red}
+  h: {type: Gain}
+connections:
+  - {from: src.y, to: g.u}
+  - {from: h.y, to: g.u}
+events:
+  - {at: 0.5, block: src, parameter: nothere, value: 1.0}
+  - {at: 0.5, block: g, parameter: kk, value: 1.0}
+"""
+
+
+def test_every_mistake_at_once_across_the_stages():
+    """An unknown key (found by the schema) and an unknown parameter (found when the
+    block is made) hide none of the wiring and event mistakes that do not depend on them."""
+    with pytest.raises(DiagramError) as err:
+        cosim.loads(MANY_MISTAKES, name="many.yaml")
+    found = [(p.path, p.message) for p in err.value.problems]
+    assert [path for path, _ in found] == [
+        ("blocks", "g", "colour"), ("blocks", "src", "parameters", "valu"),
+        ("connections", 1), ("blocks", "h"), ("events", 0, "parameter"),
+        ("events", 1, "parameter")]
+    assert "g.u is driven twice" in found[2][1]
+    assert "no parameter 'nothere'" in found[4][1]
+    assert all(str(p.location).startswith("many.yaml:") for p in err.value.problems)
+
+
+def test_a_mistake_in_the_shape_still_stops_before_the_plan():
+    """A value of the wrong type leaves no diagram to plan: only the schema speaks."""
+    text = MANY_MISTAKES.replace("step: 0.001", "step: fast")
+    with pytest.raises(DiagramError) as err:
+        cosim.loads(text, name="many.yaml")
+    assert [p.path for p in err.value.problems] == [("blocks", "g", "colour"),
+                                                     ("time", "step")]
