@@ -263,9 +263,11 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
         return row
 
     monkeypatch.setattr(sweep_run, "_outcome", outcome_then_ctrl_c)
+    # On the Python loop the 300 s point takes some 30 s of wall time (compiled, about
+    # 1 s: it could finish before the 0.6 s one started, which made the order flaky).
     frame = run_sweep(OSCILLATOR, {"time.stop": [0.5, 0.6, 300.0]}, out=tmp_path,
-                      progress=False)
-    # the 300 s point (about 20 s of wall time) was stopped, not run to its end
+                      progress=False, overrides={"engine": "python"})
+    # the 300 s point was stopped, not run to its end
     assert frame.attrs["interrupted"]
     assert frame["status"].tolist() == ["ok", "ok", "interrupted"]
     assert pd.read_parquet(tmp_path / "sweep.parquet")["status"].tolist() == \

@@ -253,8 +253,10 @@ def test_a_second_process_loads_the_loop_from_the_cache(tmp_path):
     assert "machine code from the cache" in notes[1][0]
 
 
+# 5e8 steps: some 15 s compiled, so that the signal always comes during the run (20M
+# steps once ended before a loaded machine sent it); times are computed, not stored.
 LONG = """
-time: {start: 0, stop: 20000.0, step: 0.001}
+time: {start: 0, stop: 500000.0, step: 0.001}
 blocks:
   wave: {type: Sine, parameters: {frequency: 0.5}}
   area: {type: Integrator}
@@ -290,7 +292,7 @@ print(r.status, r.engine, r.error.block, r.data.shape[0], r.steps, flush=True)
     status, engine, block, rows, steps = out.split()
     assert (status, engine, block) == ("interrupted", "compiled", "None")
     # Stopped between two chunks of 8192 samples, every sample taken so far kept.
-    assert 0 < int(steps) < 20_000_000
+    assert 0 < int(steps) < 500_000_000
     assert int(rows) == -(-int(steps) // 1000)
 
 
