@@ -21,6 +21,7 @@ from cosim.diagram.overrides import split_override
 from cosim.energy.files import audit_run, read_run, write_audit
 from cosim.errors import CosimError, Terminated
 from cosim.info import describe
+from cosim.notices import show_on_stderr
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
 from cosim.run_folder import RunFolder, default_target
@@ -185,10 +186,25 @@ def cmd_info(args) -> int:
     return 0
 
 
+def _version() -> str:
+    """``cosim X.Y.Z (Python ..., numpy ..., numba ..., fmpy ...)``, without importing them."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def of(name):
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "not installed"
+    from cosim import __version__
+    return (f"cosim {__version__} (Python {sys.version.split()[0]}, numpy {of('numpy')}, "
+            f"numba {of('numba')}, fmpy {of('fmpy')})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cosim", description="Co-simulation of FMUs and block diagrams with an "
                                   "energy audit.")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a diagram and write its results")
@@ -271,6 +287,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     warnings.showwarning = _show_warning
+    if not getattr(args, "quiet", False):
+        show_on_stderr()
     try:
         return args.func(args)
     except CosimError as exc:

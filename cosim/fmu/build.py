@@ -1,9 +1,9 @@
 """Build source FMUs into self-contained, cached ``.fmu`` files.
 
 A *source FMU* is a directory with a ``modelDescription.xml`` and C sources
-implementing ``fmus/common/cosim_model.h`` (see ``fmus/README.md``).  It is
+implementing ``cosim/fmu/common/cosim_model.h`` (see ``fmus/README.md``).  It is
 compiled with gcc together with the FMI skeleton chosen by ``fmiVersion``
-(``fmus/common/fmi2_cosim.c`` or ``fmi3_cosim.c``) and the shared core, and
+(``cosim/fmu/common/fmi2_cosim.c`` or ``fmi3_cosim.c``) and the shared core, and
 zipped into ``<cache>/<modelIdentifier>-<hash>.fmu``.  The hash covers the
 model description, every packaged source file, the FMI headers, the compiler
 version and the flags, so any change gives a new file and a rebuild.
@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import FmuBuildError, FmuNotFoundError
+from cosim.notices import notice
 
 __all__ = [
     "binary_platform",
@@ -42,8 +43,9 @@ __all__ = [
     "resolve_fmu",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-COMMON_DIR = REPO_ROOT / "fmus" / "common"
+#: The FMI core every source FMU is built on: package data, so that an installed cosim
+#: (a wheel, not only a checkout) builds FMUs.
+COMMON_DIR = Path(__file__).resolve().parent / "common"
 #: Files of ``COMMON_DIR`` compiled into every FMU besides the FMI skeleton.
 COMMON_SOURCES = ("cosim_core.c",)
 SKELETONS = {"2.0": "fmi2_cosim.c", "3.0": "fmi3_cosim.c"}
@@ -197,6 +199,8 @@ def build_fmu(source: str | os.PathLike, *, cache: str | os.PathLike | None = No
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
         if target.is_file() and not force:  # built by another process meanwhile
             return target
+        notice(f"building FMU {spec.model_identifier} from its C sources ({cc}), "
+               "first use only ...")
         with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
             tmp = Path(tmp)
             for name, data in spec.entries.items():
@@ -234,7 +238,7 @@ def _read_model_description(xml: bytes, label: str) -> tuple[str, str, str]:
 
 
 def _from_directory(src: Path) -> _Build:
-    """Collect a source FMU directory plus fmus/common into a build spec."""
+    """Collect a source FMU directory plus cosim/fmu/common into a build spec."""
     md = src / "modelDescription.xml"
     if not md.is_file():
         raise FmuNotFoundError(f"{src} has no modelDescription.xml")

@@ -18,7 +18,7 @@ from fmpy.validation import validate_fmu
 import cosim
 from cosim.errors import FmuBuildError, FmuNotFoundError
 from cosim.fmu import build
-from cosim.fmu.build import build_fmu, resolve_fmu
+from cosim.fmu.build import COMMON_DIR, build_fmu, resolve_fmu
 
 REPO = Path(__file__).parents[2]
 FMUS = REPO / "fmus"
@@ -202,7 +202,7 @@ def test_c_sources_have_no_warnings(skeleton, tmp_path):
     gcc = shutil.which("gcc")
     if gcc is None:
         pytest.skip("gcc not installed")
-    common = FMUS / "common"
+    common = COMMON_DIR
     cmd = [gcc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-fPIC",
            "-shared", f"-I{common}", f"-I{FMI_HEADERS}", str(common / skeleton),
            str(common / "cosim_core.c"), str(FMUS / "msd" / "sources" / "msd_model.c"),

@@ -1,4 +1,4 @@
-"""Tests of the msd (FMI 2 CS + ME) and msd3 (FMI 3 CS) FMUs and of fmus/common."""
+"""Tests of the msd (FMI 2 CS + ME) and msd3 (FMI 3 CS) FMUs and of cosim/fmu/common."""
 
 from __future__ import annotations
 

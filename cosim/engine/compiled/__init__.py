@@ -23,6 +23,7 @@ from cosim.engine.runtime import (
     CHECK_EVERY, ProgressBar, apply_event, check_finite, drop_non_finite, stopped_by,
 )
 from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable
+from cosim.notices import if_slow
 from cosim.result import Recording
 
 __all__ = ["CompiledLoop", "NotCompilable", "prepare", "run_compiled"]
@@ -62,7 +63,9 @@ class CompiledLoop:
         known = len(self.function.overloads)
         hits = sum(self.function.stats.cache_hits.values())
         types = [numba.typeof(v) for v in self._args(0, 0, 0)]
-        self.function.compile(tuple(types))
+        with if_slow("compiling the loop for this diagram's structure (numba; the machine "
+                     "code is cached for the next run) ..."):
+            self.function.compile(tuple(types))
         if len(self.function.overloads) == known:
             self.origin = "compiled earlier in this process"
         elif sum(self.function.stats.cache_hits.values()) > hits:
