@@ -340,5 +340,10 @@ class RunAborted(RunInterrupt):
 
 # ============================================================================ warnings
 
+class SwapWarning(UserWarning):
+    """A part swapped in with ``--set blocks.X.use=FILE`` lacks parameters the diagram
+    set for the part it replaced; they were dropped."""
+
+
 class RecordingSizeWarning(UserWarning):
     """The recording of a run would take a lot of memory."""

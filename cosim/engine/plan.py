@@ -36,7 +36,7 @@ from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import (
     CosimError, DiagramError, FmiCallError, FmuBuildError, FmuNotFoundError, Problem,
     ProblemCollector,
-    RecordingSizeWarning, choices, did_you_mean,
+    RecordingSizeWarning, SwapWarning, choices, did_you_mean,
 )
 from cosim.fmu.block import FmuBlock
 
@@ -225,8 +225,17 @@ class Plan:
         except (UnknownBlockType, CosimError):
             return spec, step
         unknown = [name for name in spec.parameters if name not in declared]
+        swap = f"{'.'.join(spec.path)}.use"
         for name in unknown:
             path = spec.path + ("parameters", name)
+            given_with_swap = ".".join(path) in self.diagram.overrides
+            if swap in self.diagram.overrides and not given_with_swap:
+                # The diagram set it for the part that --set blocks.X.use=FILE replaced.
+                warnings.warn(SwapWarning(
+                    f"{swap}={self.diagram.overrides[swap]}: dropped parameter '{name}', set "
+                    f"at {self.diagram.where(path)} for the part it replaced ({spec.type} "
+                    "has no such parameter)"), stacklevel=2)
+                continue
             problems.add(f"{spec.type} has no parameter '{name}'", self.diagram.where(path),
                          path, did_you_mean(name, declared)
                          or f"its parameters: {choices(declared)}")
