@@ -155,6 +155,18 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from cosim.export.ssp import export_ssp
+    written = export_ssp(load(args.diagram, _overrides(args.set)), args.ssp, args.partial)
+    print(f"wrote {written.path}: {len(written.components)} FMU component(s) "
+          f"({', '.join(written.components)})")
+    for text in written.left_out:
+        print(f"left out: {text}")
+    for text in written.dropped:
+        print(f"dropped connection: {text}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from cosim.sweep import parse_grid, parse_ranges, run_sweep  # Dask: only for a sweep
     folder = _claim_folder(args.out, Path(args.experiment), args.force)
@@ -241,6 +253,15 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("diagram")
     val.add_argument("--set", action="append", metavar="PATH=VALUE")
     val.set_defaults(func=cmd_validate)
+
+    exp = sub.add_parser("export", help="write a diagram's FMU part as an SSP 1.0 archive")
+    exp.add_argument("diagram")
+    exp.add_argument("--ssp", required=True, metavar="OUT.ssp", help="the archive to write")
+    exp.add_argument("--partial", action="store_true",
+                     help="leave out the native blocks (and their connections) instead of "
+                     "refusing a diagram that has any")
+    exp.add_argument("--set", action="append", metavar="PATH=VALUE")
+    exp.set_defaults(func=cmd_export)
 
     swp = sub.add_parser("sweep", help="run a parameter sweep of an experiment on Dask "
                                        "distributed (sweep.parquet, sweep.html)")

@@ -24,6 +24,7 @@ from cosim.diagram.located import (
 )
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
+from cosim.diagram.ssp import read_ssp
 from cosim.diagram.schema import block_source_problems, check_schema, without_unknown_keys
 from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError, Location, Problem
@@ -62,8 +63,14 @@ def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = 
     if not path.exists():
         raise DiagramError(Problem(f"file not found: {path}", named_at or Location(str(path)),
                                    yaml_path, "paths are relative to the file that names them"))
-    doc = read_yaml(path)
-    return resolve_includes(doc, chain + (path,))
+    return resolve_includes(_read(path), chain + (path,))
+
+
+def _read(path: Path) -> LocatedDoc:
+    """A diagram file's document: YAML, or an SSP archive / SSD (cosim.diagram.ssp)."""
+    if path.suffix in (".ssp", ".ssd"):
+        return read_ssp(path)
+    return read_yaml(path)
 
 
 def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:
@@ -216,7 +223,7 @@ def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Diagra
     path = Path(path).resolve()
     if not path.exists():
         raise DiagramError(Problem(f"diagram file not found: {path}", Location(str(path))))
-    return load_doc(read_yaml(path), path, overrides)
+    return load_doc(_read(path), path, overrides)
 
 
 def loads(text: str, overrides: Mapping[str, Any] | None = None,
