@@ -19,7 +19,7 @@ from pathlib import Path
 
 from cosim.diagram.overrides import split_override
 from cosim.energy.files import audit_run, read_run, write_audit
-from cosim.errors import CosimError, Terminated
+from cosim.errors import CosimError, RunFilesError, Terminated, choices, did_you_mean
 from cosim.info import describe
 from cosim.notices import show_on_stderr
 from cosim.pipeline import load
@@ -142,6 +142,29 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from cosim.files import atomic_path
+    from cosim.report.figures import chosen_signals, signals_figure
+    info, df = read_run(args.directory)
+    columns = list(df.columns)
+    outputs = info.get("outputs") or [c for c in columns if c != "time"]
+    chosen = chosen_signals(args.signals or "all", outputs, columns)
+    missing = [n for n in args.signals or [] if not chosen_signals([n], outputs, columns)]
+    if missing or not chosen:
+        name = missing[0] if missing else ""
+        raise RunFilesError(f"{args.directory}: no recorded signal {name!r}"
+                            + (f" ({did_you_mean(name, columns)})" if did_you_mean(name, columns)
+                               else f" (recorded: {choices(columns)})"))
+    import base64
+    png = base64.b64decode(signals_figure(df, chosen, info.get("units") or {},
+                                          title=f"{Path(args.directory).name}"))
+    out = Path(args.out)
+    with atomic_path(out) as tmp:
+        tmp.write_bytes(png)
+    print(f"wrote {out}: {len(chosen)} signal(s)")
+    return 0
+
+
 def cmd_validate(args) -> int:
     diagram = load(args.diagram, _overrides(args.set))
     plan = diagram.plan()
@@ -253,6 +276,13 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("diagram")
     val.add_argument("--set", action="append", metavar="PATH=VALUE")
     val.set_defaults(func=cmd_validate)
+
+    plo = sub.add_parser("plot", help="plot recorded signals of a run into a PNG")
+    plo.add_argument("directory")
+    plo.add_argument("signals", nargs="*", metavar="SIGNAL",
+                     help="block or block.signal names (default: every recorded output)")
+    plo.add_argument("--out", default="plot.png", help="the PNG to write (default plot.png)")
+    plo.set_defaults(func=cmd_plot)
 
     exp = sub.add_parser("export", help="write a diagram's FMU part as an SSP 1.0 archive")
     exp.add_argument("diagram")

@@ -82,6 +82,15 @@ class Recording:
         #: What the experiment says the paper reports (its ``paper:`` section), and every
         #: block's parameters as the YAML gave them (what a report panel may need).
         self.paper = plan.diagram.doc.data.get("paper")
+        #: The diagram's ``report:`` section (which signals the report plots).
+        self.report_section = plan.diagram.doc.data.get("report")
+        #: Recorded column -> its unit, and the recorded columns that are block outputs.
+        slots = {s.start: s for sigs in plan.layout.signals for s in sigs.values()}
+        starts = sorted(slots)
+        owner = [slots[starts[np.searchsorted(starts, i, side="right") - 1]]
+                 for i in plan.record_index.tolist()]
+        self.units = {c: s.unit for c, s in zip(self.columns, owner) if s.unit}
+        self.outputs = [c for c, s in zip(self.columns, owner) if s.direction == "out"]
         self.parameters = {b.name: jsonable(b.parameters) for b in plan.diagram.blocks}
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
@@ -110,6 +119,8 @@ class Recording:
             import pandas as pd  # 0.9 s to import: only when a frame is asked for
             frame = pd.DataFrame(self.data, columns=self.columns, copy=False)
             frame.insert(0, "time", self.times)
+            # Units travel with the frame, and into the Parquet file's metadata.
+            frame.attrs["units"] = {"time": "s", **self.units}
             self._df = frame
         return self._df
 
@@ -143,6 +154,9 @@ class Recording:
             "bonds": {name: ports for name, ports in self.bonds},
             "record_every": self.record_every,
             "paper": self.paper,
+            "report": self.report_section,
+            "units": self.units,
+            "outputs": self.outputs,
             "parameters": self.parameters,
             "versions": _versions(),
         }

@@ -215,6 +215,12 @@ DIAGRAM = {
         "record": RECORD,
         "events": {"type": "array", "items": EVENT},
         "audit": AUDIT,
+        # Which recorded signals the report plots: auto (the default: every recorded
+        # output, unless a block report draws panels of its own), all, none, or names.
+        "report": {"type": "object", "additionalProperties": False, "properties": {
+            "signals": {"oneOf": [{"enum": ["auto", "all", "none"]},
+                                  {"type": "array", "items": {"type": "string"},
+                                   "minItems": 1}]}}},
         "sweep": SWEEP,
     },
 }

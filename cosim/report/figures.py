@@ -149,6 +149,58 @@ def group_figure(name: str, group: dict, series: dict, base_step: float) -> str:
         return png_base64(fig)
 
 
+#: The most blocks one signals figure draws (the rest are named in its title).
+MAX_SIGNAL_PANELS = 12
+#: The most points a line of a signals figure draws (longer series are decimated).
+MAX_POINTS = 4000
+
+
+def chosen_signals(choice, outputs: list[str], columns: list[str]) -> list[str]:
+    """The columns ``report: {signals: ...}`` names: ``all`` (every recorded output), a
+    list of ``block`` names (the block's recorded outputs) or ``block.signal`` names (a
+    vector signal: all its elements; an input too)."""
+    if choice in (None, "all", "auto"):
+        return list(outputs)
+    if choice == "none":
+        return []
+    out = []
+    for name in choice:
+        if "." in name:   # one signal (its elements), an input too if named
+            out += [c for c in columns if c not in out and (c == name
+                                                            or c.startswith(f"{name}["))]
+        else:             # a block: its recorded outputs
+            out += [c for c in outputs if c not in out and c.startswith(f"{name}.")]
+    return out
+
+
+def signals_figure(df, columns: list[str], units: dict, title: str = "") -> str:
+    """The given columns over time, one axes per block, each line with its unit."""
+    by_block: dict[str, list[str]] = {}
+    for c in columns:
+        by_block.setdefault(c.split(".", 1)[0], []).append(c)
+    blocks = list(by_block)[:MAX_SIGNAL_PANELS]
+    left = len(by_block) - len(blocks)
+    t = np.asarray(df["time"], dtype=float)
+    every = max(1, -(-t.size // MAX_POINTS))
+    with report_figure(figsize=(9.0, 1.0 + 2.1 * len(blocks))) as fig:
+        axes = fig.subplots(len(blocks), 1, sharex=True, squeeze=False)[:, 0]
+        for ax, block in zip(axes, blocks):
+            names = by_block[block]
+            shared = {units.get(c, "") for c in names}
+            for c in names:
+                label = c.split(".", 1)[1] + ("" if len(shared) == 1 or not units.get(c)
+                                              else f" [{units[c]}]")
+                ax.plot(t[::every], np.asarray(df[c], dtype=float)[::every], label=label)
+            unit = shared.pop() if len(shared) == 1 else ""
+            ax.set_ylabel(f"{block}" + (f" [{unit}]" if unit else ""))
+            ax.legend(loc="upper right", fontsize=8, ncols=min(4, len(names)))
+        axes[-1].set_xlabel("time [s]")
+        more = f" ({left} more blocks: choose them with report: {{signals: [...]}})" \
+            if left else ""
+        axes[0].set_title((title or "Recorded outputs per block") + more)
+        return png_base64(fig)
+
+
 def report_figures(inputs: ReportInputs, findings: list[Finding]) -> list[tuple[str, str]]:
     """(title, base64 PNG) of every figure of the HTML report, in order: the audit's,
     then each block report's panels."""
@@ -168,6 +220,17 @@ def report_figures(inputs: ReportInputs, findings: list[Finding]) -> list[tuple[
         if f"group:{name}" in series:
             out.append((f"Group {name}: supply vs -initial storage",
                         group_figure(name, group, series, base_step)))
+    panels = []
     for finding in findings:
-        out += finding.panels(inputs)
-    return out
+        panels += finding.panels(inputs)
+    # The recorded signals: asked for in the diagram's report: section, or by default
+    # when no block report draws panels of its own (a diagram any block can make).
+    choice = (run.get("report") or {}).get("signals", "auto")
+    if choice != "auto" or not panels:
+        df = inputs.df
+        columns = chosen_signals(choice, run.get("outputs") or
+                                 [c for c in df.columns if c != "time"], list(df.columns))
+        if columns:
+            out.append(("Recorded signals", signals_figure(df, columns, run.get("units")
+                                                           or {})))
+    return out + panels

@@ -263,10 +263,16 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
         return row
 
     monkeypatch.setattr(sweep_run, "_outcome", outcome_then_ctrl_c)
-    # On the Python loop the 300 s point takes some 30 s of wall time (compiled, about
-    # 1 s: it could finish before the 0.6 s one started, which made the order flaky).
-    frame = run_sweep(OSCILLATOR, {"time.stop": [0.5, 0.6, 300.0]}, out=tmp_path,
-                      progress=False, overrides={"engine": "python"})
+    # Ctrl-C is Python's KeyboardInterrupt here even when the test runs as a background
+    # job of a non-interactive shell (which starts it with SIGINT ignored).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        # On the Python loop the 300 s point takes some 30 s of wall time (compiled,
+        # about 1 s: it could finish before the 0.6 s one started: a flaky order).
+        frame = run_sweep(OSCILLATOR, {"time.stop": [0.5, 0.6, 300.0]}, out=tmp_path,
+                          progress=False, overrides={"engine": "python"})
+    finally:
+        signal.signal(signal.SIGINT, previous)
     # the 300 s point was stopped, not run to its end
     assert frame.attrs["interrupted"]
     assert frame["status"].tolist() == ["ok", "ok", "interrupted"]

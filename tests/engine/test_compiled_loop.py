@@ -271,7 +271,11 @@ def test_ctrl_c_stops_the_compiled_loop_cleanly_and_keeps_what_was_recorded(tmp_
     """SIGINT to a process in a long compiled run: status interrupted, samples kept."""
     path = tmp_path / "long.yaml"
     path.write_text(LONG)
+    # The child takes Ctrl-C even when started from a shell that ignores SIGINT (a
+    # background job of a non-interactive shell, as a CI script may be).
     script = f"""
+import signal
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import cosim
 from cosim.engine.engines import choose_loop, run_chosen
 plan = cosim.load({str(path)!r}).plan()

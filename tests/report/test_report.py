@@ -50,7 +50,7 @@ def test_oscillator_reports(oscillator, tmp_path):
                                                                      "report.md"]
     page = paths[1].read_text()
     assert_self_contained(page)
-    assert images(page) == 3                 # ports, bond residuals, group "mass"
+    assert images(page) == 4     # ports, bond residuals, group "mass", recorded signals
     assert '<td class="pass">PASS</td>' in page and "run incomplete" not in page
     md = paths[0].read_text()
     assert md.startswith("# Energy report: oscillator")
@@ -71,7 +71,7 @@ def test_an_incomplete_run_says_so_in_both_reports(tmp_path_factory, tmp_path):
     assert_self_contained(page)
     banner = re.search(r'<div class="banner">run incomplete: ([^<]*)</div>', page)
     assert banner and "fMI2DoStep".lower() in banner.group(1).lower()
-    assert images(page) == 2                 # the recorded part: ports, bond residuals
+    assert images(page) == 3     # the recorded part: ports, bond residuals, signals
     md = md_path.read_text()
     first = run["error"].splitlines()[0]
     assert f"> **RUN INCOMPLETE: {first}**" in md and run["error"].rstrip() in md
