@@ -6,7 +6,8 @@ content-addressed), their inline or ``.ssv`` parameter values as
 ``parameters:``, and their connections as ``connections:`` (a
 ``ssc:LinearTransformation`` with no offset as a ``gain:``). The time comes from
 ``ssd:DefaultExperiment`` and the step from cosim's own annotation
-(:mod:`cosim.export.ssp`) when the archive has one; otherwise give
+(:mod:`cosim.export.ssp`) or libcosim's (``com.opensimulationplatform``,
+``FixedStepAlgorithm baseStepSize``) when the archive has one; otherwise give
 ``time.step`` (``--set time.step=0.001``, or in the including YAML). SSP 1.0 and
 2.0 are read. What cosim does not support is a located error naming the SSD
 line: signal dictionaries, connectors of the system itself, nested systems,
@@ -31,6 +32,8 @@ from cosim.errors import DiagramError, Location, Problem
 
 #: The annotation cosim writes with the base step (see cosim.export.ssp).
 ANNOTATION = "org.cosim.experiment"
+#: libcosim's (OSP's) annotation, whose FixedStepAlgorithm gives a base step.
+OSP_ANNOTATION = "com.opensimulationplatform"
 
 
 @dataclass
@@ -234,6 +237,11 @@ class _Reader:
                     time[key] = float(node.attrs[attr])
             for annotation in self._annotations(node):
                 cosim = annotation.one("Experiment")
+                fixed = (annotation.one("Algorithm") or _Node("", {}, 0, 0)).one(
+                    "FixedStepAlgorithm")
+                if annotation.attrs.get("type") == OSP_ANNOTATION and fixed is not None \
+                        and "baseStepSize" in fixed.attrs and "step" not in time:
+                    time["step"] = float(fixed.attrs["baseStepSize"])   # libcosim's step
                 if annotation.attrs.get("type") == ANNOTATION and cosim is not None:
                     if "stepSize" in cosim.attrs:
                         time["step"] = float(cosim.attrs["stepSize"])

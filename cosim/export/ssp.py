@@ -8,7 +8,10 @@ inline ``ssv:ParameterSet``. Each connection between FMU variables becomes an
 ``ssd:Connection`` (a gain other than 1 a ``ssc:LinearTransformation``); a bond is
 its two connections. The diagram's time becomes ``ssd:DefaultExperiment``, and
 its base step and algorithm an annotation of type ``org.cosim.experiment`` that
-:mod:`cosim.diagram.ssp` reads back (SSP 1.0 has no place for a step).
+:mod:`cosim.diagram.ssp` reads back (SSP 1.0 has no place for a step), and the
+step once more in libcosim's ``com.opensimulationplatform`` annotation. Every
+component's parameters are one set named ``parameters`` (ecos applies the set
+named at start, libcosim each component's first binding).
 
 Native blocks cannot travel in an SSP: a diagram with any is refused unless
 ``partial``, and then :func:`export_ssp` says which blocks and connections were
@@ -31,8 +34,13 @@ from cosim.units import normalize
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 #: The annotation that carries what SSP 1.0 has no element for: the base step.
 ANNOTATION = "org.cosim.experiment"
+#: libcosim's annotation of the step (it runs an SSP without a step argument then).
+OSP_ANNOTATION = "com.opensimulationplatform"
+#: The name of every component's parameter set.
+PARAMETER_SET = "parameters"
 
 #: SI base exponents of the unit symbols cosim's FMUs use (ssc:BaseUnit attributes).
 BASE = {"m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "A": {"A": 1}, "K": {"K": 1},
@@ -42,7 +50,8 @@ BASE = {"m": {"m": 1}, "s": {"s": 1}, "kg": {"kg": 1}, "A": {"A": 1}, "K": {"K":
         "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "Hz": {"s": -1}}
 FACTORS = {"g": 1e-3}
 
-for prefix, name in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV)):
+# ecos and libcosim match the prefixes as written, not the namespaces: these three.
+for prefix, name in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP)):
     ET.register_namespace(prefix, name)
 
 
@@ -192,8 +201,10 @@ def _write(simulation, plan: Plan, out: Path, partial: bool) -> Exported:
             bindings = ET.SubElement(component, _q(SSD, "ParameterBindings"))
             binding = ET.SubElement(bindings, _q(SSD, "ParameterBinding"))
             values = ET.SubElement(binding, _q(SSD, "ParameterValues"))
+            # One set name for every component: ecos applies the set named at start
+            # (merged across components), libcosim each component's first binding.
             pset = ET.SubElement(values, _q(SSV, "ParameterSet"), version="1.0",
-                                 name=f"{block.name}_parameters")
+                                 name=PARAMETER_SET)
             params = ET.SubElement(pset, _q(SSV, "Parameters"))
             kinds = {v.name: v.kind for v in block.iface.parameters}
             for name, value in given.items():
@@ -217,10 +228,13 @@ def _write(simulation, plan: Plan, out: Path, partial: bool) -> Exported:
         root.insert(1, units)
     experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"),
                                startTime=repr(plan.start), stopTime=repr(plan.stop))
-    annotations = ET.SubElement(experiment, _q(SSC, "Annotations"))
+    annotations = ET.SubElement(experiment, _q(SSD, "Annotations"))
     note = ET.SubElement(annotations, _q(SSC, "Annotation"), type=ANNOTATION)
     ET.SubElement(note, "Experiment", stepSize=repr(plan.base_step),
                   algorithm=plan.algorithm)
+    osp = ET.SubElement(annotations, _q(SSC, "Annotation"), type=OSP_ANNOTATION)
+    algorithm = ET.SubElement(osp, _q(OSP, "Algorithm"))
+    ET.SubElement(algorithm, _q(OSP, "FixedStepAlgorithm"), baseStepSize=repr(plan.base_step))
     ET.indent(root)
     xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     out.parent.mkdir(parents=True, exist_ok=True)
