@@ -179,8 +179,13 @@ def cmd_validate(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from cosim.export.ssp import export_ssp
-    written = export_ssp(load(args.diagram, _overrides(args.set)), args.ssp, args.partial)
+    diagram = load(args.diagram, _overrides(args.set))
+    if args.ssp:
+        from cosim.export.ssp import export_ssp
+        written = export_ssp(diagram, args.ssp, args.partial)
+    else:
+        from cosim.export.osp import export_osp
+        written = export_osp(diagram, args.osp, args.partial)
     print(f"wrote {written.path}: {len(written.components)} FMU component(s) "
           f"({', '.join(written.components)})")
     for text in written.left_out:
@@ -249,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")
     run.add_argument("--force", action="store_true", help="allow writing into a non-empty --out")
     run.add_argument("--stop-time", type=float, help="override time.stop [s]")
-    run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi", "jacobi-plain"])
     run.add_argument("--engine", choices=["auto", "compiled", "python"],
                      help="which loop runs the diagram (default: the diagram's engine:, "
                      "else auto: compiled when every block can be)")
@@ -284,9 +289,13 @@ def build_parser() -> argparse.ArgumentParser:
     plo.add_argument("--out", default="plot.png", help="the PNG to write (default plot.png)")
     plo.set_defaults(func=cmd_plot)
 
-    exp = sub.add_parser("export", help="write a diagram's FMU part as an SSP 1.0 archive")
+    exp = sub.add_parser("export", help="write a diagram's FMU part as an SSP 1.0 archive "
+                                        "or as OSP-IS files for libcosim")
     exp.add_argument("diagram")
-    exp.add_argument("--ssp", required=True, metavar="OUT.ssp", help="the archive to write")
+    fmt = exp.add_mutually_exclusive_group(required=True)
+    fmt.add_argument("--ssp", metavar="OUT.ssp", help="the SSP archive to write")
+    fmt.add_argument("--osp", metavar="DIR", help="the folder of OSP-IS files to write "
+                     "(OspSystemStructure.xml, the FMUs, their OspModelDescription.xml)")
     exp.add_argument("--partial", action="store_true",
                      help="leave out the native blocks (and their connections) instead of "
                      "refusing a diagram that has any")

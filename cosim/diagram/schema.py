@@ -205,7 +205,7 @@ DIAGRAM = {
             "required": ["stop", "step"],
             "properties": {"start": _number, "stop": _number, "step": _positive},
         },
-        "algorithm": {"enum": ["gauss-seidel", "jacobi"]},
+        "algorithm": {"enum": ["gauss-seidel", "jacobi", "jacobi-plain"]},
         "engine": {"enum": ["auto", "compiled", "python"]},
         "blocks": {"type": "object", "minProperties": 1, "additionalProperties": BLOCK,
                    "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}},

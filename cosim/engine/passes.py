@@ -6,7 +6,8 @@ the same order. Entries name slots by index.
 
 Output pass (``output``, and ``first`` at step 0)
     ``(slot, ratio, gathers, computes)``: a block gathers its inputs there
-    only if an output needs them now; it computes its outputs under Jacobi,
+    only if an output needs them now (never under ``jacobi-plain``, the plain
+    Jacobi of libcosim and ecos: outputs then see the inputs of the last step); it computes its outputs under Jacobi,
     when it steps slower than the base rate, or when an output depends
     directly on an input. Under Gauss-Seidel a base-rate block publishes its
     outputs right after its update, so otherwise it is not recomputed. At
@@ -42,11 +43,14 @@ class Passes:
 
 def plan_passes(plan) -> Passes:
     """The passes of ``plan`` (a :class:`~cosim.engine.plan.Plan`)."""
-    jacobi = plan.algorithm == "jacobi"
+    plain = plan.algorithm == "jacobi-plain"
+    jacobi = plain or plan.algorithm == "jacobi"
     slots = plan.slots
     order = [i for g in plan.groups for i in g]
     output_order = [i for g in plan.groups for _ in range(len(g)) for i in g]
-    first = [(i, slots[i].ratio, slots[i].src.size > 0 and slots[i].feedthrough,
+    # Plain Jacobi (as libcosim and ecos step): no block takes the new outputs of t_n
+    # before its own output, so a feedthrough output uses the inputs of t_n-1.
+    first = [(i, slots[i].ratio, slots[i].src.size > 0 and slots[i].feedthrough and not plain,
               jacobi or slots[i].ratio > 1 or slots[i].feedthrough) for i in output_order]
     output = [e for e in first if e[2] or e[3]]
     regathers = [not jacobi and not slots[i].block.discrete_time for i in order]

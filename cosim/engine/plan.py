@@ -95,7 +95,7 @@ class Plan:
     diagram : Diagram
     stop_time : float, optional
         Overrides ``time.stop`` [s].
-    algorithm : {"gauss-seidel", "jacobi"}, optional
+    algorithm : {"gauss-seidel", "jacobi", "jacobi-plain"}, optional
         Overrides the diagram's ``algorithm``.
 
     Raises
@@ -108,9 +108,10 @@ class Plan:
                  algorithm: str | None = None):
         self.diagram = diagram
         self.algorithm = algorithm or diagram.algorithm
-        if self.algorithm not in ("gauss-seidel", "jacobi"):
+        if self.algorithm not in ("gauss-seidel", "jacobi", "jacobi-plain"):
             raise DiagramError(Problem(f"unknown algorithm {self.algorithm!r}",
-                                       suggestion="use gauss-seidel or jacobi"))
+                                       suggestion="use gauss-seidel, jacobi or "
+                                       "jacobi-plain"))
         self.blocks: list[Block] = []
         self.slots: list[Slot] = []
         problems = ProblemCollector()

@@ -126,6 +126,19 @@ def _value_element(parent: ET.Element, ns: str, value) -> None:
         ET.SubElement(parent, _q(ns, "String"), value=str(value))
 
 
+def native_problems(simulation, plan: Plan, natives: list, partial: bool,
+                    holder: str) -> list[Problem]:
+    """One located problem per native block, which ``holder`` cannot hold (none when
+    ``partial``: they are left out)."""
+    if partial:
+        return []
+    return [Problem(f"block '{b.name}' is a native {b.type_name} block, which {holder} "
+                    "cannot hold", simulation.where(plan.block_paths.get(b.name, ("blocks",))),
+                    plan.block_paths.get(b.name, ("blocks",)),
+                    "export the FMU part alone with --partial, or make the block an FMU")
+            for b in natives]
+
+
 def _typed(value, kind: str | None):
     """A YAML value as the FMU variable's type (``k: 100`` is a Real k = 100.0)."""
     if kind == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -157,16 +170,12 @@ def export_ssp(simulation, out: str | Path, partial: bool = False) -> Exported:
 def _write(simulation, plan: Plan, out: Path, partial: bool) -> Exported:
     fmus = [b for b in plan.blocks if isinstance(b, FmuBlock)]
     natives = [b for b in plan.blocks if not isinstance(b, FmuBlock)]
+    problems = native_problems(simulation, plan, natives, partial, "an SSP")
     if not fmus:
-        raise DiagramError(Problem("the diagram has no FMU block: an SSP holds FMUs only",
-                                   simulation.where(("blocks",)), ("blocks",)))
-    if natives and not partial:
-        raise DiagramError([Problem(
-            f"block '{b.name}' is a native {b.type_name} block, which an SSP cannot hold",
-            simulation.where(plan.block_paths.get(b.name, ("blocks",))),
-            plan.block_paths.get(b.name, ("blocks",)),
-            "export the FMU part alone with --partial, or make the block an FMU")
-            for b in natives])
+        problems.append(Problem("the diagram has no FMU block: an SSP holds FMUs only",
+                                simulation.where(("blocks",)), ("blocks",)))
+    if problems:
+        raise DiagramError(problems)
     result = Exported(out, [b.name for b in fmus],
                       [f"{b.name} ({b.type_name}: native blocks cannot travel in an SSP)"
                        for b in natives])

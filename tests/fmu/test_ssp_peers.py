@@ -65,3 +65,46 @@ def test_an_exported_ssp_runs_in_the_peer_as_in_cosim(exported, runner, needs):
     except ImportError as exc:
         pytest.skip(f"peer not installed ({needs}): {exc}")
     compare(run, ours)
+
+
+ARM_WALL = f"""
+time: {{start: 0.0, stop: 1.0, step: 0.0005}}
+algorithm: jacobi-plain
+blocks:
+  slave:
+    use: {ROOT / "diagrams" / "robots" / "lee_li_slave.yaml"}
+    parameters: {{q0_1: 0.3, q0_2: 1.2, qd0_1: 0.8, qd0_2: 0.0}}
+  wall:
+    use: {ROOT / "diagrams" / "environments" / "wall_fmu.yaml"}
+bonds:
+  - {{between: [wall.contact, slave.tip], name: contact}}
+connections:
+  - {{from: slave.p, to: wall.p}}
+"""
+
+
+def test_the_osp_files_make_libcosim_run_our_bond_as_a_power_bond(tmp_path):
+    """The arm swung into the wall: the tip bond becomes a VariableGroupConnection of
+    two LinearMechanicalPorts; the wall's force has direct feedthrough, so the peer's
+    plain Jacobi is matched by algorithm: jacobi-plain (cosim's jacobi would settle the
+    force on the new tip velocity at each point and differ)."""
+    from cosim.export.osp import export_osp
+    (tmp_path / "arm_wall.yaml").write_text(ARM_WALL)
+    diagram = cosim.load(tmp_path / "arm_wall.yaml")
+    export_osp(diagram, tmp_path / "osp")
+    structure = (tmp_path / "osp" / "OspSystemStructure.xml").read_text()
+    assert "<VariableGroupConnection>" in structure
+    assert (tmp_path / "osp" / "wall_OspModelDescription.xml").is_file()
+    ours = diagram.run()
+    assert ours.ok and ours["wall.penetration"].max() > 1e-3        # in contact
+    names = ("slave.p_x", "slave.p_y", "wall.F_y", "slave.v_y")
+    try:
+        run = peers.run_osp_libcosim(tmp_path / "osp", 0.0005, 2000, names)
+    except ImportError as exc:
+        pytest.skip(f"peer not installed (pip install libcosimpy): {exc}")
+    for name, column in zip(names, ("slave.p[0]", "slave.p[1]", "wall.F[1]", "slave.v[1]")):
+        scale = max(1.0, float(np.max(np.abs(ours[column]))))   # 236 N of wall force
+        np.testing.assert_allclose(run.outputs[name], ours[column], rtol=0,
+                                   atol=1e-12 * scale, err_msg=name)
+    settled = cosim.load(tmp_path / "arm_wall.yaml", {"algorithm": "jacobi"}).run()
+    assert np.max(np.abs(settled["wall.F[1]"] - ours["wall.F[1]"])) > 1e-3
