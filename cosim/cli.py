@@ -9,6 +9,7 @@ directory or the command line is invalid.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -48,6 +49,17 @@ def _signals_stop_the_run():
             signal.signal(sig, handler)
 
 
+def _named_after(diagram: Path) -> Path:
+    """The file a run's default folder is named after: a run.json's own diagram."""
+    if diagram.name == "run.json":
+        try:
+            original = json.loads(diagram.read_text()).get("diagram")
+        except (OSError, ValueError):
+            original = None
+        return Path(original) if original else diagram.parent
+    return diagram
+
+
 def _claim_folder(out: str | None, diagram: Path, force: bool) -> RunFolder:
     """The run's folder, checked and locked before the run (see cosim.run_folder)."""
     if out:
@@ -72,16 +84,18 @@ def _print_time_shares(seconds: dict) -> None:
 
 def cmd_run(args) -> int:
     diagram = load(args.diagram, _overrides(args.set))
-    folder = _claim_folder(args.out, Path(args.diagram), args.force)
+    folder = _claim_folder(args.out, _named_after(Path(args.diagram)), args.force)
     fmt = "csv" if args.csv else "parquet"
     try:
         with _signals_stop_the_run():
             result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
                                  engine=args.engine, profile=args.profile,
                                  progress=not args.quiet)
-        print(f"{result.status}: {result.steps} steps of {result.base_step:g} s "
-              f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
-              f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
+        line = (f"{result.status}: {result.steps} steps of {result.base_step:g} s "
+                f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
+                f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
+        if not args.quiet:
+            print(line)
         if result.block_seconds:
             _print_time_shares(result.block_seconds)
         passed = True
@@ -89,8 +103,11 @@ def cmd_run(args) -> int:
             result.save(folder.staging, fmt)
             if result.record_every == 1:
                 report = _audit_and_report(folder.staging, result.audit(), result.df,
-                                           result.run_info(), not args.no_report)
+                                           result.run_info(), not args.no_report,
+                                           show=not args.quiet)
                 passed = _verdict(report, args.strict)
+                line += (f"; passivity {'passed' if report['summary']['passed'] else 'FAILED'}"
+                         f", {len(report['summary']['warnings'])} warning(s)")
             out = folder.commit()
         except OSError as exc:
             rescue = _rescue(result, fmt)
@@ -102,23 +119,30 @@ def cmd_run(args) -> int:
     finally:
         folder.discard()
         folder.release()
-    print(f"wrote {out}/")
+    print(f"{line}; wrote {out}/" if args.quiet else f"wrote {out}/")
     if result.error:
         print(f"error: {result.error}", file=sys.stderr)
         return 1
     return 0 if passed else 1
 
 
-def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool) -> dict:
-    """Write audit.json (and the reports) and print the summary."""
+def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool,
+                      show: bool = True) -> dict:
+    """Write audit.json (and the reports) and print the summary (if ``show``)."""
     write_audit(directory, audit)
     if report:
         write_reports(directory, audit, df, info)
-    print(summary_text(audit, info))
+    if show:
+        print(summary_text(audit, info))
     return audit
 
 
 _STRICT = "exit 1 also when a bond's coupling check or a block's balance check fails"
+
+
+def cmd_rerun(args) -> int:
+    args.diagram = str(Path(args.directory) / "run.json")
+    return cmd_run(args)
 
 
 def cmd_audit(args) -> int:
@@ -248,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a diagram and write its results")
-    run.add_argument("diagram", help="YAML diagram file")
+    run.add_argument("diagram", help="YAML diagram file, an .ssp archive, or a run folder's "
+                     "run.json (runs that run's diagram again)")
     run.add_argument("--set", action="append", metavar="PATH=VALUE",
                      help="override a value, e.g. blocks.human.parameters.stiffness=300")
     run.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")
@@ -263,9 +288,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
     run.add_argument("--no-report", action="store_true",
                      help="write audit.json but not report.md / report.html")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true",
+                     help="one line: status, passivity verdict, folder (no progress bar, "
+                     "no summary, no notices)")
     run.add_argument("--strict", action="store_true", help=_STRICT)
     run.set_defaults(func=cmd_run)
+
+    rer = sub.add_parser("rerun", help="run a run folder's diagram again (as recorded in its "
+                         "run.json: includes, uses and overrides applied) into a new folder")
+    rer.add_argument("directory")
+    for action in run._actions:   # the run command's options, but no diagram
+        if action.option_strings and action.dest != "help":
+            rer._add_action(action)
+    rer.set_defaults(func=cmd_rerun)
 
     aud = sub.add_parser("audit", help="recompute the energy audit of a recorded run; "
                                        "exit 1 if a passivity check failed")
@@ -344,8 +379,41 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     print(f"warning: {message}", file=sys.stderr)
 
 
+class _PipeSafe:
+    """stdout that goes quiet once its reader has gone (``cosim run ... | head -1``):
+    the run still finishes and writes its folder instead of dying of BrokenPipeError."""
+
+    def __init__(self, stream):
+        self.stream, self.gone = stream, False
+
+    def _guard(self, call, *args):
+        if self.gone:
+            return None
+        try:
+            return call(*args)
+        except BrokenPipeError:
+            self.gone = True
+            try:   # what is still buffered, and what Python flushes at exit, goes nowhere
+                os.dup2(os.open(os.devnull, os.O_WRONLY), self.stream.fileno())
+            except (OSError, ValueError):
+                pass
+            return None
+
+    def write(self, text):
+        self._guard(self.stream.write, text)
+        return len(text)
+
+    def flush(self):
+        self._guard(self.stream.flush)
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if not isinstance(sys.stdout, _PipeSafe):
+        sys.stdout = _PipeSafe(sys.stdout)
     warnings.showwarning = _show_warning
     if not getattr(args, "quiet", False):
         show_on_stderr()

@@ -10,6 +10,8 @@ complete.
 
 from __future__ import annotations
 
+import copy
+
 import json
 import platform
 import sys
@@ -82,6 +84,9 @@ class Recording:
         #: What the experiment says the paper reports (its ``paper:`` section), and every
         #: block's parameters as the YAML gave them (what a report panel may need).
         self.paper = plan.diagram.doc.data.get("paper")
+        #: The diagram as it ran (includes, uses and overrides applied, file paths made
+        #: absolute): ``cosim rerun DIR`` and ``cosim run DIR/run.json`` run it again.
+        self.resolved = _resolved(plan)
         #: The diagram's ``report:`` section (which signals the report plots).
         self.report_section = plan.diagram.doc.data.get("report")
         #: Recorded column -> its unit, and the recorded columns that are block outputs.
@@ -155,6 +160,7 @@ class Recording:
             "record_every": self.record_every,
             "paper": self.paper,
             "report": self.report_section,
+            "resolved": self.resolved,
             "units": self.units,
             "outputs": self.outputs,
             "parameters": self.parameters,
@@ -197,3 +203,24 @@ class Recording:
     def __repr__(self) -> str:
         return (f"<{type(self).__name__} {self.status}: {self.steps} steps, {self.data.shape[0]} samples x "
                 f"{len(self.columns)} signals, {self.wall_time:.3f} s>")
+
+
+def _resolved(plan) -> dict:
+    """The plan's diagram document, self-contained: every FMU and file parameter as an
+    absolute path (they were relative to the files that wrote them)."""
+    data = copy.deepcopy(plan.diagram.doc.data)
+    data.pop("include", None)
+    # What the run was given besides the diagram: --stop-time, --algorithm.
+    data["time"] = {**data["time"], "stop": plan.stop}
+    data["algorithm"] = plan.algorithm
+    made = {b.name: b for b in plan.blocks}
+    for spec in plan.diagram.blocks:
+        entry = data["blocks"][spec.name]
+        entry.pop("use", None)
+        if spec.fmu is not None:
+            entry["fmu"] = str(spec.fmu)
+        block = made.get(spec.name)
+        for p in getattr(block, "parameters", ()):
+            if p.kind == "path" and p.name in (entry.get("parameters") or {}):
+                entry["parameters"][p.name] = str(block.params[p.name])
+    return jsonable(data)

@@ -9,6 +9,7 @@ relative to the file that names them, so parts can be swapped in one line.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -70,7 +71,21 @@ def _read(path: Path) -> LocatedDoc:
     """A diagram file's document: YAML, or an SSP archive / SSD (cosim.diagram.ssp)."""
     if path.suffix in (".ssp", ".ssd"):
         return read_ssp(path)
+    if path.name == "run.json":
+        return _run_json(path)
     return read_yaml(path)
+
+
+def _run_json(path: Path) -> LocatedDoc:
+    """The diagram a run ran (``resolved`` in its run.json), to run it again."""
+    try:
+        resolved = json.loads(path.read_text()).get("resolved")
+    except (OSError, ValueError) as exc:
+        raise DiagramError(Problem(f"cannot read {path}: {exc}", Location(str(path)))) from None
+    if not isinstance(resolved, dict):
+        raise DiagramError(Problem(f"{path} holds no resolved diagram (a run of an older "
+                                   "cosim): run its diagram file instead", Location(str(path))))
+    return parse_yaml(json.dumps(resolved, indent=1), str(path))
 
 
 def _resolve_uses(doc: LocatedDoc, chain: tuple[Path, ...] = ()) -> None:

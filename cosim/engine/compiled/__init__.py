@@ -63,8 +63,8 @@ class CompiledLoop:
         known = len(self.function.overloads)
         hits = sum(self.function.stats.cache_hits.values())
         types = [numba.typeof(v) for v in self._args(0, 0, 0)]
-        with if_slow("compiling the loop for this diagram's structure (numba; the machine "
-                     "code is cached for the next run) ..."):
+        with if_slow("preparing the compiled loop for this diagram's structure (numba "
+                     "compiles it once, then loads it from the cache) ..."):
             self.function.compile(tuple(types))
         if len(self.function.overloads) == known:
             self.origin = "compiled earlier in this process"
