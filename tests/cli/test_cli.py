@@ -426,7 +426,7 @@ bonds:
   - {between: [mass.flange, spring.flange], name: b}
 """)
     out = tmp_path / "run"
-    assert main(["run", str(diagram), "--out", str(out), "--no-report", "--quiet"]) == 0
+    assert main(["run", str(diagram), "--out", str(out), "--no-report"]) == 0
     text = capsys.readouterr().out
     assert re.search(r"^bond  b  created [0-9.]+ J .*coupling FAIL  ECCO [0-9.e+-]+ %$", text,
                      re.MULTILINE)
