@@ -24,6 +24,7 @@ from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec, build_spec
 from cosim.engine.engines import choose_loop, run_chosen
 from cosim.engine.plan import Plan
+from cosim.notebook import diagram_html, result_html
 from cosim.result import Recording
 
 
@@ -58,6 +59,10 @@ class Result(Recording):
                                  f"record.every = {self.record_every}")
             self._audit = audit(self.times, self.__getitem__, self.audit_spec)
         return self._audit
+
+    def _repr_html_(self) -> str:
+        """In a notebook: status, loop, audit verdicts and a small plot."""
+        return result_html(self)
 
     def run_info(self) -> dict:
         """The content of ``run.json``: the recording's, and the audit spec."""
@@ -94,6 +99,10 @@ class Simulation(Diagram):
     A Simulation is a :class:`~cosim.diagram.model.Diagram` (every typed view
     of it) with the actions that need the engine and the audit.
     """
+
+    def _repr_html_(self) -> str:
+        """In a notebook: the blocks (with their power ports), bonds and connections."""
+        return diagram_html(self)
 
     @classmethod
     def of(cls, diagram: Diagram) -> Simulation:

@@ -71,9 +71,9 @@ class ProgressBar:
 
     def __init__(self, plan, wall0: float):
         self.bar = None
-        if not sys.stderr.isatty():
+        if not (sys.stderr.isatty() or "ipykernel" in sys.modules):
             return
-        from tqdm import tqdm
+        from tqdm.auto import tqdm   # a widget in Jupyter, text on a terminal
         self.start, self.wall0 = plan.start, wall0
         self.bar = tqdm(total=plan.stop - plan.start, unit="s", unit_scale=False,
                         bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s sim {postfix}",
