@@ -99,7 +99,7 @@ def test_the_generic_library_works_with_the_teleop_application_deleted(tmp_path)
     assert facts["cosim"] == str(copy / "cosim" / "__init__.py") and facts["teleop"]
     md, page = (Path(p).read_text() for p in facts["reports"])
     assert md.startswith("# Energy report: oscillator") and "Paper comparison" not in md
-    assert page.count("<img") == 2                    # ports, bond residuals
+    assert page.count("<img") == 3        # ports, bond residuals, recorded signals
     assert facts["summary"].splitlines()[-1] == "status: ok"
     assert facts["headline"] == ["coupling_passed:plant_coupling", "residual_J:plant_coupling"]
     failed = "plugin teleop (cosim.teleop.plugin:register) failed to load: " \
