@@ -25,7 +25,7 @@ from cosim.diagram.located import (
 )
 from cosim.diagram.model import Diagram
 from cosim.diagram.overrides import apply_overrides
-from cosim.diagram.ssp import read_ssp
+from cosim.diagram.ssp import read_osp, read_ssp
 from cosim.diagram.schema import block_source_problems, check_schema, without_unknown_keys
 from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError, Location, Problem
@@ -73,6 +73,8 @@ def _read(path: Path) -> LocatedDoc:
         return read_ssp(path)
     if path.name == "run.json":
         return _run_json(path)
+    if path.name.endswith("OspSystemStructure.xml"):
+        return read_osp(path)
     return read_yaml(path)
 
 

@@ -274,7 +274,10 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
         hint = did_you_mean(key, allowed) or f"allowed keys: {choices(allowed)}"
         return f"unknown key '{key}'", hint, path + (key,)
     if error.validator == "required":
-        return error.message.replace("is a required property", "is required here"), None, path
+        hint = ("give it in the YAML or with --set time.KEY=VALUE (an SSP or OSP-IS file "
+                "may not say it)".replace("KEY", str(error.message).split("'")[1])
+                if path == ("time",) and "'" in error.message else None)
+        return error.message.replace("is a required property", "is required here"), hint, path
     if error.validator == "propertyNames" or "propertyNames" in error.schema_path:
         return (f"block name {shown(error.instance)} is not an identifier",
                 "use letters, digits and underscores, starting with a letter",

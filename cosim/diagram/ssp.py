@@ -43,6 +43,7 @@ class _Node:
     line: int
     column: int
     children: list = field(default_factory=list)
+    text: str = ""
 
     def all(self, tag: str) -> list["_Node"]:
         return [c for c in self.children if c.tag == tag]
@@ -68,7 +69,12 @@ def _parse(data: bytes, label: str) -> _Node:
     def end(name):
         stack.pop()
 
+    def text(data):
+        if stack:
+            stack[-1].text += data
+
     parser.StartElementHandler, parser.EndElementHandler = start, end
+    parser.CharacterDataHandler = text
     try:
         parser.Parse(data, True)
     except xml.parsers.expat.ExpatError as exc:
@@ -84,6 +90,8 @@ class _Reader:
         self.label, self.resources = label, resources
         self.data: dict = {"blocks": {}, "connections": []}
         self.locations: dict = {}
+        #: OSP-IS: simulator -> variable -> causality, from its modelDescription.xml.
+        self.causality: dict = {}
         self.problems: list[Problem] = []
 
     def at(self, node: _Node) -> Location:
@@ -310,3 +318,149 @@ def read_ssp(path: Path) -> LocatedDoc:
     if reader.problems:
         raise DiagramError(reader.problems)
     return LocatedDoc(reader.data, reader.locations, label)
+
+
+#: OSP variable group kinds -> (cosim port kind, effort sub-group, flow sub-group).
+OSP_GROUPS = {"LinearMechanicalPort": ("LinearMechanicalPort", "Force", "LinearVelocity"),
+              "AngularMechanicalPort": ("AngularMechanicalPort", "Torque", "AngularVelocity")}
+
+
+def read_osp(path: Path) -> LocatedDoc:
+    """The diagram document of an ``OspSystemStructure.xml`` (libcosim's OSP-IS).
+
+    Simulators become ``fmu:`` blocks (their ``InitialValues`` parameters), each
+    FMU's ``<modelName>_OspModelDescription.xml`` (beside the FMU or the file) its
+    power ports (``LinearMechanicalPort`` and ``AngularMechanicalPort`` groups),
+    ``VariableConnection`` a connection and ``VariableGroupConnection`` a bond;
+    ``BaseStepSize`` and ``StartTime`` the time (the stop time is not in OSP-IS:
+    give ``time.stop``). Functions, signal groups and other group kinds are
+    located errors.
+    """
+    path = Path(path)
+    reader = _Reader(str(path), path.parent)
+    root = _parse(path.read_bytes(), str(path))
+    data, put = reader.data, reader.put
+    if root.tag != "OspSystemStructure":
+        raise DiagramError(Problem(f"the root element is {root.tag}, not OspSystemStructure",
+                                   reader.at(root)))
+    time: dict = {}
+    for tag, key in (("StartTime", "start"), ("BaseStepSize", "step")):
+        node = root.one(tag)
+        if node is not None:
+            time[key] = float(node.text)
+            put(("time", key), node)
+    if time:
+        data["time"] = time
+        put(("time",), root)
+    algorithm = root.one("Algorithm")
+    if algorithm is not None and algorithm.text.strip() not in ("fixedStep", ""):
+        reader.refuse(algorithm, f"the algorithm {algorithm.text.strip()!r}",
+                      "cosim steps at a fixed step")
+    data["algorithm"] = "jacobi-plain"   # libcosim's fixed-step algorithm
+    if root.one("Functions") is not None:
+        reader.refuse(root.one("Functions"), "functions (a LinearTransformation, a sum)",
+                      "put the function in an FMU or a native block of an including YAML")
+    simulators = root.one("Simulators")
+    for node in (simulators.children if simulators is not None else []):
+        _simulator(reader, path, node)
+    connections = root.one("Connections")
+    data["bonds"] = []
+    for node in (connections.children if connections is not None else []):
+        _osp_connection(reader, node)
+    if reader.problems:
+        raise DiagramError(reader.problems)
+    return LocatedDoc(data, reader.locations, str(path))
+
+
+def _simulator(reader: _Reader, path: Path, node: _Node) -> None:
+    name, source = node.attrs.get("name"), node.attrs.get("source", "")
+    if not name or not source.endswith(".fmu"):
+        reader.problems.append(Problem("a simulator needs a name and a .fmu source",
+                                       reader.at(node)))
+        return
+    fmu = (path.parent / source).resolve()
+    block: dict = {"fmu": str(fmu)}
+    where = ("blocks", name)
+    reader.put(where, node)
+    reader.put(where + ("fmu",), node)
+    values = node.one("InitialValues")
+    parameters = {}
+    for initial in (values.all("InitialValue") if values is not None else []):
+        value = reader.value(initial)
+        if value is not None:
+            parameters[initial.attrs["variable"]] = value
+            reader.put(where + ("parameters", initial.attrs["variable"]), initial)
+    if parameters:
+        block["parameters"] = parameters
+    described = _model_of(fmu)
+    reader.causality[name] = {v.attrs.get("name"): v.attrs.get("causality", "local")
+                              for v in (described.one("ModelVariables").children
+                                        if described is not None and
+                                        described.one("ModelVariables") is not None else [])}
+    ports = _osp_ports(reader, fmu, described, path.parent, where)
+    if ports:
+        block["ports"] = ports
+    reader.data["blocks"][name] = block
+
+
+def _model_of(fmu: Path) -> _Node | None:
+    """The modelDescription.xml of a .fmu (None if it cannot be read: the plan says why)."""
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            return _parse(zf.read("modelDescription.xml"), str(fmu))
+    except (OSError, KeyError, zipfile.BadZipFile, DiagramError):
+        return None
+
+
+def _osp_ports(reader: _Reader, fmu: Path, described: _Node | None, folder: Path,
+               where: tuple) -> dict:
+    """The power ports an FMU's OspModelDescription declares (none without one)."""
+    if described is None:
+        return {}
+    model = described.attrs.get("modelName", fmu.stem)
+    for candidate in (fmu.parent / f"{model}_OspModelDescription.xml",
+                      folder / f"{model}_OspModelDescription.xml"):
+        if candidate.is_file():
+            break
+    else:
+        return {}
+    root = _parse(candidate.read_bytes(), str(candidate))
+    groups = root.one("VariableGroups")
+    ports = {}
+    for group in (groups.children if groups is not None else []):
+        if group.tag not in OSP_GROUPS:
+            continue   # a group cosim has no port kind for: its variables stay signals
+        kind, effort, flow = OSP_GROUPS[group.tag]
+        roles = {}
+        for role in (effort, flow):
+            sub = group.one(role)
+            roles[role] = [v.attrs["ref"] for v in (sub.all("Variable") if sub else [])]
+        if roles[effort] and len(roles[effort]) == len(roles[flow]):
+            ports[group.attrs["name"]] = {"kind": kind, "effort": roles[effort],
+                                          "flow": roles[flow]}
+            reader.locations[where + ("ports", group.attrs["name"])] = \
+                Location(str(candidate), group.line, group.column)
+    return ports
+
+
+def _osp_connection(reader: _Reader, node: _Node) -> None:
+    if node.tag == "VariableConnection":
+        a, b = node.all("Variable")[:2]
+        # OSP-IS takes the direction from the variables' causality, not their order.
+        if reader.causality.get(a.attrs["simulator"], {}).get(a.attrs["name"]) == "input":
+            a, b = b, a
+        entry = {"from": f"{a.attrs['simulator']}.{a.attrs['name']}",
+                 "to": f"{b.attrs['simulator']}.{b.attrs['name']}"}
+        k = len(reader.data["connections"])
+        reader.data["connections"].append(entry)
+        for key in ((), ("from",), ("to",)):
+            reader.put(("connections", k) + key, node)
+    elif node.tag == "VariableGroupConnection":
+        a, b = node.all("VariableGroup")[:2]
+        k = len(reader.data["bonds"])
+        reader.data["bonds"].append({"between": [f"{a.attrs['simulator']}.{a.attrs['name']}",
+                                                 f"{b.attrs['simulator']}.{b.attrs['name']}"]})
+        for key in ((), ("between",), ("between", 0), ("between", 1)):
+            reader.put(("bonds", k) + key, node)
+    else:
+        reader.refuse(node, f"a {node.tag}", "connect variables or variable groups")

@@ -159,3 +159,35 @@ def test_what_cosim_cannot_run_is_located_in_the_ssd(tmp_path):
     for line, what in ((7, "connectors of the system itself"), (12, "a nested system"),
                        (15, "a connection with a connector of the system")):
         assert f"SystemStructure.ssd:{line}:" in text and what in text, (line, text)
+
+
+def test_osp_files_read_back_with_their_bond_and_give_the_same_bits(tmp_path):
+    """cosim's OSP-IS export of the arm swung into the wall, read as a diagram: the
+    tip's variable groups are power ports again and their group connection a bond."""
+    from cosim.export.osp import export_osp
+    text = f"""
+time: {{start: 0.0, stop: 0.4, step: 0.0005}}
+algorithm: jacobi-plain
+blocks:
+  slave:
+    use: {ROOT / "diagrams" / "robots" / "lee_li_slave.yaml"}
+    parameters: {{q0_1: 0.3, q0_2: 1.2, qd0_1: 0.8, qd0_2: 0.0}}
+  wall:
+    use: {ROOT / "diagrams" / "environments" / "wall_fmu.yaml"}
+bonds:
+  - {{between: [wall.contact, slave.tip], name: contact}}
+connections:
+  - {{from: slave.p, to: wall.p}}
+"""
+    (tmp_path / "arm.yaml").write_text(text)
+    original = cosim.load(tmp_path / "arm.yaml")
+    export_osp(original, tmp_path / "osp")
+    structure = tmp_path / "osp" / "OspSystemStructure.xml"
+    with pytest.raises(DiagramError, match="time.stop="):
+        cosim.load(structure)                             # OSP-IS has no stop time
+    again = cosim.load(structure, {"time.stop": 0.4})
+    assert [b.ports for b in again.bonds] == [("wall.contact", "slave.tip")]
+    a, b = original.run(), again.run()
+    assert b.algorithm == "jacobi-plain"
+    for mine, theirs in (("slave.p[1]", "slave.p_y"), ("wall.F[1]", "wall.F_y")):
+        assert np.array_equal(a[mine], b[theirs])
