@@ -85,7 +85,7 @@ def _print_time_shares(seconds: dict) -> None:
 def cmd_run(args) -> int:
     diagram = load(args.diagram, _overrides(args.set))
     folder = _claim_folder(args.out, _named_after(Path(args.diagram)), args.force)
-    fmt = "csv" if args.csv else "parquet"
+    fmt = args.format or ("csv" if args.csv else "parquet")
     try:
         with _signals_stop_the_run():
             result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
@@ -234,6 +234,8 @@ def cmd_sweep(args) -> int:
         folder.discard()
         folder.release()
     bad = frame[frame["status"] != "ok"]
+    if not args.quiet:
+        print(points_table(frame))
     print(f"{len(frame)} points: {len(frame) - len(bad)} ok, {len(bad)} not"
           f"{' (interrupted)' if frame.attrs.get('interrupted') else ''}, "
           f"{frame.attrs.get('wall_time_s', float('nan')):.1f} s wall")
@@ -243,6 +245,24 @@ def cmd_sweep(args) -> int:
         print(f"  ... and {len(bad) - 10} more (see sweep.parquet)", file=sys.stderr)
     print(f"wrote {out}/sweep.parquet, sweep.html")
     return 0 if bad.empty else 1
+
+
+#: The most rows of the points table ``cosim sweep`` prints (sweep.parquet has them all).
+TABLE_ROWS = 40
+
+
+def points_table(frame) -> str:
+    """The sweep's points as a text table: the swept values, status, passivity verdicts
+    and margins (status cut to its first words; the rest is in sweep.parquet)."""
+    axes = [c for c in frame.columns[1:] if c not in ("seed", "status", "wall_time_s", "tries")
+            and ":" not in c and c not in ("qE_max_deg", "locked_empty_s", "shape_empty_s")]
+    shown = ["point", *axes, "status"] + [c for c in frame.columns
+                                          if c.startswith(("passed:", "margin_J:"))][:4]
+    table = frame[shown].head(TABLE_ROWS).copy()
+    table["status"] = [str(s).splitlines()[0][:40] for s in table["status"]]
+    more = f"\n... {len(frame) - TABLE_ROWS} more points in sweep.parquet" \
+        if len(frame) > TABLE_ROWS else ""
+    return table.to_string(index=False, float_format=lambda v: f"{v:.6g}") + more
 
 
 def cmd_info(args) -> int:
@@ -286,6 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--profile", action="store_true",
                      help="time every block in the compiled loop and print the shares")
     run.add_argument("--csv", action="store_true", help="write timeseries.csv, not Parquet")
+    run.add_argument("--format", choices=["parquet", "csv", "mat"], default=None,
+                     help="the time series file: Parquet (default), CSV (fmpy's columns: "
+                     "time, then one per signal) or MATLAB .mat (scipy.io)")
     run.add_argument("--no-report", action="store_true",
                      help="write audit.json but not report.md / report.html")
     run.add_argument("--quiet", action="store_true",

@@ -18,6 +18,16 @@ def _table(rows: list[dict]) -> str:
     return pd.DataFrame(rows).fillna("").to_string(index=False)
 
 
+def shown_value(value) -> str:
+    """A parameter value as written: an integer as an integer (a table column of numbers
+    would print ``channels 1`` as ``1.0``)."""
+    if value is None:
+        return ""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return repr(value)
+    return str(value) if not isinstance(value, str) else value
+
+
 def signal_rows(signals, direction: str) -> list[dict]:
     return [{"direction": direction, "name": s.name, "size": s.size, "unit": s.unit,
              "type": s.kind, "feedthrough from": ", ".join(s.feedthrough) if
@@ -31,14 +41,15 @@ def describe_block(block: Block) -> str:
     lines = [f"{block.name}: {block.type_name}"]
     iface = getattr(block, "iface", None)
     if iface is not None:
-        lines[0] += (f" {iface.model_name} (FMI {iface.fmi_version}, "
+        lines[0] += (f" (FMI {iface.fmi_version}, "
                      f"{' + '.join(iface.model_identifiers)}; using {block.fmi_type}) "
                      f"from {block.fmu_path}")
     lines.append("signals:")
     lines.append(_table(signal_rows(block.input_signals, "input")
                         + signal_rows(block.output_signals, "output")))
     lines.append("parameters:")
-    lines.append(_table([{"name": p.name, "value": block.params.get(p.name), "unit": p.unit,
+    lines.append(_table([{"name": p.name, "value": shown_value(block.params.get(p.name)),
+                          "unit": p.unit,
                           "tunable": p.tunable, "description": p.description}
                          for p in block.parameters]))
     lines.append("power ports:")
@@ -62,7 +73,7 @@ def describe_type(cls: type[Block]) -> str:
             for d, sigs in (("input", cls.inputs), ("output", cls.outputs)) for s in sigs]
     lines.append(_table(rows))
     lines.append("parameters:")
-    lines.append(_table([{"name": p.name, "default": p.default, "unit": p.unit,
+    lines.append(_table([{"name": p.name, "default": shown_value(p.default), "unit": p.unit,
                           "description": p.description} for p in cls.parameters]))
     lines.append("power ports:")
     lines.append(_table([{"name": p.name, "kind": p.kind, "effort": p.effort, "flow": p.flow}

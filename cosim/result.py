@@ -177,7 +177,10 @@ class Recording:
         ----------
         directory : str or Path
             Created if needed.
-        fmt : {"parquet", "csv"}
+        fmt : {"parquet", "csv", "mat"}
+            ``mat``: a MATLAB file (scipy.io, format 5) with ``time`` [s] (N x 1),
+            ``data`` (N x M, one column per signal), ``names`` and ``units`` (1 x M
+            cell arrays of the column names and units).
 
         Returns
         -------
@@ -185,14 +188,16 @@ class Recording:
             The directory.
         """
         directory = Path(directory)
-        if fmt not in ("parquet", "csv"):
-            raise ValueError(f"unknown format {fmt!r}: use parquet or csv")
+        if fmt not in ("parquet", "csv", "mat"):
+            raise ValueError(f"unknown format {fmt!r}: use parquet, csv or mat")
         series = directory / f"timeseries.{fmt}"
         with atomic_path(series) as tmp:
             if fmt == "parquet":
                 self.df.to_parquet(tmp, index=False)
-            else:
+            elif fmt == "csv":   # fmpy's convention: time, then one column per signal
                 self.df.to_csv(tmp, index=False, float_format="%.17g")
+            else:
+                write_mat(tmp, self.times, self.data, self.columns, self.units)
             digest = sha256_of(tmp)
         info = self.run_info()
         info["files"] = {series.name: {"sha256": digest}}
@@ -224,3 +229,31 @@ def _resolved(plan) -> dict:
             if p.kind == "path" and p.name in (entry.get("parameters") or {}):
                 entry["parameters"][p.name] = str(block.params[p.name])
     return jsonable(data)
+
+
+def write_mat(path: Path, times: np.ndarray, data: np.ndarray, columns: list,
+              units: dict) -> None:
+    """A time series as a MATLAB file: ``time``, ``data``, ``names``, ``units``."""
+    from scipy.io import savemat   # scipy.io only for this format
+
+    def cells(values):
+        out = np.empty((1, len(values)), dtype=object)
+        out[0, :] = list(values)
+        return out
+
+    with open(path, "wb") as f:
+        savemat(f, {"time": np.asarray(times, dtype=float).reshape(-1, 1),
+                    "data": np.asarray(data, dtype=float), "names": cells(columns),
+                    "units": cells([units.get(c, "") for c in columns])},
+                do_compression=True, oned_as="column")
+
+
+def read_mat(path) -> "pandas.DataFrame":
+    """The time series of a :func:`write_mat` file, as the recording's frame."""
+    import pandas as pd
+    from scipy.io import loadmat
+    content = loadmat(path)
+    names = [str(n[0]) if np.ndim(n) else str(n) for n in content["names"].ravel()]
+    frame = pd.DataFrame(content["data"], columns=names)
+    frame.insert(0, "time", content["time"].ravel())
+    return frame

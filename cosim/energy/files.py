@@ -11,6 +11,7 @@ from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
 from cosim.errors import RunFilesError
 from cosim.files import atomic_path, jsonable, sha256_of
+from cosim.result import read_mat
 
 
 def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
@@ -30,7 +31,8 @@ def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
                             "(written by cosim run)?") from None
     except json.JSONDecodeError as exc:
         raise RunFilesError(f"{info_path} is not valid JSON: {exc}") from None
-    readers = {"timeseries.parquet": pd.read_parquet, "timeseries.csv": pd.read_csv}
+    readers = {"timeseries.parquet": pd.read_parquet, "timeseries.csv": pd.read_csv,
+               "timeseries.mat": read_mat}
     recorded = info.get("files")  # absent in runs written before cosim recorded hashes
     for name, reader in readers.items():
         path = directory / name

@@ -440,3 +440,12 @@ bonds:
     assert main(["audit", str(out), "--strict"]) == 1
     assert main(["run", str(diagram), "--out", str(out), "--force", "--no-report",
                  "--quiet", "--strict"]) == 1
+
+
+def test_cosim_info_prints_integers_as_integers_and_names_an_fmu_once(capsys):
+    assert main(["info", "DelayLine"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^ *channels +1 *$", out, re.MULTILINE)
+    assert main(["info", str(ROOT / "diagrams" / "examples" / "msd.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "plant: FMU msd (FMI 2.0" in out and "msd msd" not in out

@@ -58,3 +58,18 @@ def test_a_reader_that_goes_away_does_not_lose_the_run(tmp_path):
     assert done.stdout.count("\n") == 1
     assert (out / "run.json").is_file() and (out / "timeseries.parquet").is_file()
     assert "BrokenPipe" not in done.stderr
+
+
+def test_a_run_in_matlab_format_audits_from_its_file(tmp_path):
+    from scipy.io import loadmat
+    out = tmp_path / "mat"
+    assert main(["run", str(OSCILLATOR), "--format", "mat", "--out", str(out),
+                 "--no-report", "--quiet"]) == 0
+    content = loadmat(out / "timeseries.mat")
+    names = [str(n[0]) for n in content["names"].ravel()]
+    units = [str(u[0]) if u.size else "" for u in content["units"].ravel()]
+    assert content["data"].shape == (content["time"].size, len(names))
+    assert units[names.index("plant.v")] == "m/s"
+    first = json.loads((out / "audit.json").read_text())
+    assert main(["audit", str(out)]) == 0          # reads timeseries.mat back
+    assert json.loads((out / "audit.json").read_text()) == first

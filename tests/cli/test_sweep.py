@@ -346,3 +346,17 @@ sweep:
     assert tries[1] == 2
     assert [status[i] for i in (0, 2, 3, 4)] == ["ok"] * 4
     assert frame.loc[frame["status"] == "ok", "residual_J:plant_coupling"].notna().all()
+
+
+def test_the_points_table_shows_values_status_and_verdicts():
+    from cosim.cli import points_table
+    frame = pd.DataFrame({"point": [0, 1], "blocks.c.parameters.channels": [2, 3],
+                          "seed": [1, 2], "status": ["ok", "failed: block 'p' at t = 0.2 s\nmore"],
+                          "wall_time_s": [0.1, 0.2], "tries": [1, 1],
+                          "passed:g.passivity": [True, False], "margin_J:g.passivity": [1.5, -0.25]})
+    text = points_table(frame)
+    lines = text.splitlines()
+    assert lines[0].split() == ["point", "blocks.c.parameters.channels", "status",
+                                "passed:g.passivity", "margin_J:g.passivity"]
+    assert lines[1].split()[:3] == ["0", "2", "ok"] and "more" not in text
+    assert "failed: block 'p' at t = 0.2 s" in lines[2]
