@@ -157,11 +157,18 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
         image = ax.imshow(np.ma.masked_invalid(value), origin="lower", aspect="auto", cmap=cmap)
         finite = value[np.isfinite(value)]
         mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+        # Cells within a few per cent of each other (margins of 15.00 and 15.04 J) read
+        # alike in 4 digits: each then also says how far it is from the mean, in %.
+        mean = float(np.mean(finite)) if finite.size else 0.0
+        relative = finite.size > 1 and mean != 0.0 and \
+            (finite.max() - finite.min()) < 0.05 * abs(mean)
         for j in range(len(ys)):
             for i in range(len(xs)):
                 lines = []
                 if np.isfinite(value[j, i]):
                     lines.append(fmt(value[j, i]))
+                    if relative:
+                        lines.append(f"{100 * (value[j, i] - mean) / abs(mean):+.2f} %")
                 elif total[j, i] > failed[j, i]:   # runs finished, the figure is NaN
                     lines.append(_nan_text(metric))
                 if checks[j, i]:
@@ -181,7 +188,8 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
         ax.set_xticks(range(len(xs)), [fmt(v) for v in xs])
         ax.set_yticks(range(len(ys)), [fmt(v) for v in ys])
         ax.grid(False)
-        ax.set(xlabel=ax_x, ylabel=ax_y, title=_label(metric))
+        ax.set(xlabel=ax_x, ylabel=ax_y, title=_label(metric)
+               + (f"\n(% from the mean of the cells, {fmt(mean)})" if relative else ""))
         ax.title.set_fontsize(10)
         if finite.size:
             fig.colorbar(image, ax=ax, shrink=0.9)

@@ -360,3 +360,22 @@ def test_the_points_table_shows_values_status_and_verdicts():
                                 "passed:g.passivity", "margin_J:g.passivity"]
     assert lines[1].split()[:3] == ["0", "2", "ok"] and "more" not in text
     assert "failed: block 'p' at t = 0.2 s" in lines[2]
+
+
+def test_a_heatmap_of_close_values_annotates_them_relative_to_the_mean(monkeypatch):
+    import matplotlib.axes
+    from cosim.sweep.report import _fig_heatmap
+    said = []
+    real = matplotlib.axes.Axes.text
+    monkeypatch.setattr(matplotlib.axes.Axes, "text",
+                        lambda self, x, y, s, *a, **k: said.append(s) or real(self, x, y, s,
+                                                                              *a, **k))
+    frame = pd.DataFrame({"point": range(4), "a": [1, 2, 1, 2], "b": [1, 1, 2, 2],
+                          "seed": range(4), "status": ["ok"] * 4, "wall_time_s": [0.1] * 4,
+                          "margin_J:g.passivity": [15.00, 15.04, 15.02, 15.06]})
+    _fig_heatmap(frame, ["a", "b"], "margin_J:g.passivity")
+    assert "15.04\n+0.07 %" in said and "15\n-0.20 %" in said
+    said.clear()
+    frame["margin_J:g.passivity"] = [1.0, 2.0, 3.0, 4.0]
+    _fig_heatmap(frame, ["a", "b"], "margin_J:g.passivity")
+    assert "2" in said and not any("%" in s for s in said)
