@@ -14,6 +14,7 @@ from cosim.errors import DiagramError
 from cosim.export.ssp import export_ssp
 
 from ..conftest import ROOT
+from .arm_wall import arm_wall
 
 MSD = ROOT / "fmus" / "msd"
 CHAIN = f"""
@@ -165,20 +166,7 @@ def test_osp_files_read_back_with_their_bond_and_give_the_same_bits(tmp_path):
     """cosim's OSP-IS export of the arm swung into the wall, read as a diagram: the
     tip's variable groups are power ports again and their group connection a bond."""
     from cosim.export.osp import export_osp
-    text = f"""
-time: {{start: 0.0, stop: 0.4, step: 0.0005}}
-algorithm: jacobi-plain
-blocks:
-  slave:
-    use: {ROOT / "diagrams" / "robots" / "lee_li_slave.yaml"}
-    parameters: {{q0_1: 0.3, q0_2: 1.2, qd0_1: 0.8, qd0_2: 0.0}}
-  wall:
-    use: {ROOT / "diagrams" / "environments" / "wall_fmu.yaml"}
-bonds:
-  - {{between: [wall.contact, slave.tip], name: contact}}
-connections:
-  - {{from: slave.p, to: wall.p}}
-"""
+    text = arm_wall(0.4)
     (tmp_path / "arm.yaml").write_text(text)
     original = cosim.load(tmp_path / "arm.yaml")
     export_osp(original, tmp_path / "osp")

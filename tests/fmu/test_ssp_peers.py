@@ -19,6 +19,7 @@ import cosim
 from cosim.export.ssp import export_ssp
 
 from ..conftest import ROOT
+from .arm_wall import arm_wall
 
 sys.path.insert(0, str(ROOT / "experiments" / "benchmarks"))
 import peers  # noqa: E402
@@ -67,29 +68,13 @@ def test_an_exported_ssp_runs_in_the_peer_as_in_cosim(exported, runner, needs):
     compare(run, ours)
 
 
-ARM_WALL = f"""
-time: {{start: 0.0, stop: 1.0, step: 0.0005}}
-algorithm: jacobi-plain
-blocks:
-  slave:
-    use: {ROOT / "diagrams" / "robots" / "lee_li_slave.yaml"}
-    parameters: {{q0_1: 0.3, q0_2: 1.2, qd0_1: 0.8, qd0_2: 0.0}}
-  wall:
-    use: {ROOT / "diagrams" / "environments" / "wall_fmu.yaml"}
-bonds:
-  - {{between: [wall.contact, slave.tip], name: contact}}
-connections:
-  - {{from: slave.p, to: wall.p}}
-"""
-
-
 def test_the_osp_files_make_libcosim_run_our_bond_as_a_power_bond(tmp_path):
     """The arm swung into the wall: the tip bond becomes a VariableGroupConnection of
     two LinearMechanicalPorts; the wall's force has direct feedthrough, so the peer's
     plain Jacobi is matched by algorithm: jacobi-plain (cosim's jacobi would settle the
     force on the new tip velocity at each point and differ)."""
     from cosim.export.osp import export_osp
-    (tmp_path / "arm_wall.yaml").write_text(ARM_WALL)
+    (tmp_path / "arm_wall.yaml").write_text(arm_wall(1.0))
     diagram = cosim.load(tmp_path / "arm_wall.yaml")
     export_osp(diagram, tmp_path / "osp")
     structure = (tmp_path / "osp" / "OspSystemStructure.xml").read_text()
