@@ -51,3 +51,9 @@ def jsonable(value):
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     return str(value)
+
+
+def cache_folder(kind: str) -> Path:
+    """``$COSIM_CACHE_DIR/<kind>`` if that is set, else ``~/.cache/cosim/<kind>``."""
+    base = os.environ.get("COSIM_CACHE_DIR")
+    return (Path(base).expanduser() if base else Path.home() / ".cache" / "cosim") / kind

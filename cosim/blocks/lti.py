@@ -11,14 +11,42 @@ x+ = A x + B u, y = C x + D u at the block's step, replicated over
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 
 import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.files import atomic_path, cache_folder
 from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
+
+
+def _load_matrices(key: str | None):
+    """(A, B, C, D) of a discretisation cached under ``key``, or None."""
+    if key is None:
+        return None
+    path = cache_folder("lti") / f"{key}.npz"
+    try:
+        with np.load(path) as saved:
+            return tuple(np.array(saved[m], dtype=float) for m in "ABCD")
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _save_matrices(key: str | None, *matrices) -> None:
+    """Cache a discretisation (bit for bit: npz keeps every float64); best effort."""
+    if key is None:
+        return
+    path = cache_folder("lti") / f"{key}.npz"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **dict(zip("ABCD", matrices)))
+    except OSError:
+        pass
 
 
 def _system_from(spec, name: str):
@@ -162,10 +190,39 @@ class LTI(Block):
         return _system_from(self.params["system"], "system")
 
     def configure(self) -> None:
-        import control
-        sys = control.ss(self.continuous_system())
         if self.params["channels"] < 1:
             raise BlockConfigError("channels must be at least 1", "channels")
+        key = self._cache_key()
+        cached = _load_matrices(key)
+        if cached is None:
+            self._discretize()
+            _save_matrices(key, self.A, self.B, self.C, self.D)
+        else:
+            self.A, self.B, self.C, self.D = cached
+        k = self.params["channels"]
+        self._m, self._q = self.B.shape[1] * k, self.C.shape[0] * k
+
+    def _cache_key(self) -> str | None:
+        """What the discrete matrices depend on, hashed (None: not cacheable)."""
+        from importlib.metadata import PackageNotFoundError, version
+        try:
+            control_version = version("control")
+        except PackageNotFoundError:
+            return None
+        params = {k: v for k, v in self.params.items() if k != "channels"}
+        try:
+            text = json.dumps({"block": type(self).__qualname__, "params": params,
+                               "step": self.step, "control": control_version},
+                              sort_keys=True)
+        except TypeError:   # a python-control system object given from Python
+            return None
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+    def _discretize(self) -> None:
+        """The block's matrices from python-control (a second to import: the result is
+        cached by :meth:`configure`, so a run whose filters are known imports none)."""
+        import control
+        sys = control.ss(self.continuous_system())
         if sys.dt not in (0, None) and not math.isclose(sys.dt, self.step):
             raise BlockConfigError(f"the discrete system has dt = {sys.dt} s but the block "
                                    f"steps at {self.step} s", "system",
@@ -176,11 +233,9 @@ class LTI(Block):
             except (ValueError, TypeError) as exc:
                 raise BlockConfigError(f"cannot discretise: {exc}", "method",
                                        "use zoh, foh, tustin or euler") from None
-        k = self.params["channels"]
         # One channel's matrices; the channels are independent copies of them.
         self.A, self.B = np.asarray(sys.A, float), np.asarray(sys.B, float)
         self.C, self.D = np.asarray(sys.C, float), np.asarray(sys.D, float)
-        self._m, self._q = sys.ninputs * k, sys.noutputs * k
 
     def declared_inputs(self):
         return (Signal("u", self._m, self.input_unit),)

@@ -289,3 +289,26 @@ def test_spring_damper_impedance_bond_creates_little_energy_under_gauss_seidel()
     # The mass lost what the impedance took in, up to the sampling of the bond.
     residual = r.port_energy["mass.flange"] + r.port_energy["hand.hand"]
     assert abs(residual) < 1e-2 * e0
+
+
+def test_a_known_filter_needs_no_python_control_and_keeps_its_bits(tmp_path):
+    """The discretisation is cached by what it depends on: a second process gets the same
+    float64 matrices without importing python-control (a second of every run)."""
+    import json as _json
+    import os
+    import subprocess
+    import sys
+    code = """
+import json, sys
+from cosim.blocks.lti import LowPass
+f = LowPass("f", {"cutoff": 120.0, "channels": 2}, 0.0005)
+print(json.dumps({"control": "control" in sys.modules,
+                  "m": [f.A.tolist(), f.B.tolist(), f.C.tolist(), f.D.tolist()]}))
+"""
+    env = dict(os.environ, COSIM_CACHE_DIR=str(tmp_path))
+    runs = [_json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                       capture_output=True, text=True).stdout)
+            for _ in range(2)]
+    assert runs[0]["control"] and not runs[1]["control"]
+    assert runs[0]["m"] == runs[1]["m"]                 # floats through repr: every bit
+    assert list((tmp_path / "lti").glob("*.npz"))
