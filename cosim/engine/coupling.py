@@ -19,8 +19,10 @@ What each method assumes, and costs:
   see everything the coupling creates (see :mod:`cosim.energy.audit`);
 * a bounded damping (``max_damping``) keeps the correction stable: the
   explicit damping c on a mass m held over a step h is stable for c h / m < 2;
-* where the admittance's flow depends directly on its effort, the correction
-  uses the flow of the last sample (one step late) to avoid an algebraic loop.
+* where the admittance's flow depends directly on its effort (a feedthrough
+  D = d flow / d effort), the correction uses the flow of the last sample (one
+  step late) to avoid an algebraic loop, and its damping then feeds back through
+  D: keep max_damping x D below 1 (at 1 it runs away, and the audit shows it).
 """
 
 from __future__ import annotations

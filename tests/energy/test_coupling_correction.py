@@ -190,3 +190,63 @@ def test_a_saved_corrected_run_audits_the_same_from_its_files(tmp_path):
     again = audit_run(*read_run(tmp_path / "run"))["bonds"]["spring_bond"]
     assert again["correction"] == live["correction"]
     assert again["ecco"] == live["ecco"] and again["residual_J"] == live["residual_J"]
+
+
+class LeakyMass(cosim.Block):
+    """A mass whose port velocity also moves with the force at once: v = x1 + F / b.
+
+    The direct feedthrough from effort to flow makes a correction that damps the flow
+    of this very sample an algebraic loop; the element then damps the last sample's."""
+
+    type_name = "LeakyMass"
+    parameters = (cosim.Parameter("m", 1.0, "kg"), cosim.Parameter("b", 50.0, "N.s/m"),
+                  cosim.Parameter("v0", 1.0, "m/s"))
+    inputs = (cosim.Signal("F", unit="N", default=0.0),)
+    outputs = (cosim.Signal("v", unit="m/s", feedthrough=("F",)),
+               cosim.Signal("E_port", unit="J"))
+    power_ports = (cosim.PowerPortDecl("flange", "LinearMechanicalPort", effort="F",
+                                       flow="v", exact_energy="E_port"),)
+
+    def num_states(self) -> int:
+        return 2   # the mass's velocity [m/s], the energy in through the port [J]
+
+    def initial_state(self):
+        return np.array([self.params["v0"], 0.0])
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        y[0] = x[0] + u[0] / p[1]
+        y[1] = x[1]
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        v_start = x[0]
+        x[0] += u[0] / p[0] * h
+        # exact for the held force: the mass part integrates linearly, the leak is constant
+        x[1] += u[0] * (0.5 * (v_start + x[0]) + u[0] / p[1]) * h
+
+
+FEEDTHROUGH = """
+time: {start: 0.0, stop: 5.0, step: 0.01}
+algorithm: jacobi
+blocks:
+  mass: {type: "tests.energy.test_coupling_correction:LeakyMass"}
+  spring: {type: LtiImpedance, parameters: {channels: 1, system: {num: [100.0], den: [1, 0]}}}
+bonds:
+  - {between: [spring.hand, mass.flange], name: spring_bond}
+"""
+
+
+def test_an_admittance_with_feedthrough_is_corrected_with_the_last_flow():
+    """The damping then feeds back through the feedthrough D = 1/b = 0.02 m/(N s): it
+    works while max_damping D < 1 and runs away at max_damping D = 1 (README)."""
+    plain = run(text=FEEDTHROUGH)
+    made = plain.audit()["bonds"]["spring_bond"]
+    assert made["residual_J"] > 0.9 * made["net_J"]       # zoh: the bond creates it all
+    corrected = run({"coupling": {"method": "nepce", "max_damping": 20.0}}, text=FEEDTHROUGH)
+    assert plain.ok and corrected.ok                       # no algebraic loop
+    kept = corrected.audit()["bonds"]["spring_bond"]
+    assert abs(kept["residual_J"]) < 1e-5 * made["net_J"]
+    assert kept["correction"]["correction_J"] < 0.0
+    runaway = run({"coupling": {"method": "nepce", "max_damping": 50.0}}, text=FEEDTHROUGH)
+    assert runaway.audit()["bonds"]["spring_bond"]["residual_J"] > 100 * made["net_J"]
