@@ -248,7 +248,7 @@ def write_mat(path: Path, times: np.ndarray, data: np.ndarray, columns: list,
                 do_compression=True, oned_as="column")
 
 
-def read_mat(path) -> "pandas.DataFrame":
+def read_mat(path):
     """The time series of a :func:`write_mat` file, as the recording's frame."""
     import pandas as pd
     from scipy.io import loadmat
