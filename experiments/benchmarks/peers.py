@@ -705,22 +705,9 @@ def run_ssp_libcosim(ssp_path: str | os.PathLike, step: float, n_steps: int,
     if step_ns <= 0:
         raise ValueError(f"step {step!r} s rounds to {step_ns} ns")
 
-    t0 = time.perf_counter()
-    try:
-        execution = lc.CosimExecution.from_ssp_file(os.fspath(path), step_size=step_ns)
-    except AssertionError:  # libcosimpy asserts on a null execution
-        raise RuntimeError(f"libcosim: loading {ssp_path} failed: {lc.last_error()}") from None
-    observed = _libcosim_outputs(lc, execution, outputs) if record else []
-    observer = _libcosim_observe(lc, execution, observed, n_steps)
-    setup = time.perf_counter() - t0
-
-    stepping, threads, collect, result = _libcosim_run(lc, execution, observer, observed,
-                                                       n_steps)
-    del execution
-    return PeerRun(stepping, result, setup, collect,
-                   {"peer": "libcosimpy", "version": lc.version, "threads": threads,
-                    "recording": "time-series observer" if observed else "none",
-                    "source": os.fspath(ssp_path)})
+    return _run_loaded_libcosim(
+        lc, lambda: lc.CosimExecution.from_ssp_file(os.fspath(path), step_size=step_ns),
+        ssp_path, outputs, record, n_steps)
 
 
 def read_osp(osp_path: str | os.PathLike) -> dict:
@@ -804,12 +791,19 @@ def run_osp_libcosim(osp_folder: str | os.PathLike, step: float, n_steps: int,
         raise ValueError(f"{info['file']}: BaseStepSize is {info['base_step']} s, not "
                          f"{step} s (libcosim takes the step from the file)")
 
+    return _run_loaded_libcosim(
+        lc, lambda: lc.CosimExecution.from_osp_config_file(os.fspath(osp_folder)),
+        osp_folder, outputs, record, n_steps)
+
+
+def _run_loaded_libcosim(lc, load, source, outputs, record: bool, n_steps: int) -> PeerRun:
+    """Load an execution with ``load()`` (an SSP or an OSP-IS configuration), observe
+    ``outputs`` and run ``n_steps`` fixed steps."""
     t0 = time.perf_counter()
     try:
-        execution = lc.CosimExecution.from_osp_config_file(os.fspath(osp_folder))
-    except AssertionError:
-        raise RuntimeError(f"libcosim: loading {osp_folder} failed: "
-                           f"{lc.last_error()}") from None
+        execution = load()
+    except AssertionError:  # libcosimpy asserts on a null execution
+        raise RuntimeError(f"libcosim: loading {source} failed: {lc.last_error()}") from None
     observed = _libcosim_outputs(lc, execution, outputs) if record else []
     observer = _libcosim_observe(lc, execution, observed, n_steps)
     setup = time.perf_counter() - t0
@@ -820,7 +814,7 @@ def run_osp_libcosim(osp_folder: str | os.PathLike, step: float, n_steps: int,
     return PeerRun(stepping, result, setup, collect,
                    {"peer": "libcosimpy", "version": lc.version, "threads": threads,
                     "recording": "time-series observer" if observed else "none",
-                    "source": os.fspath(osp_folder)})
+                    "source": os.fspath(source)})
 
 
 # ------------------------------------------------------------------------ cosim
