@@ -12,6 +12,7 @@ x+ = A x + B u, y = C x + D u at the block's step, replicated over
 from __future__ import annotations
 
 import hashlib
+import functools
 import json
 import math
 
@@ -24,22 +25,41 @@ from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
 
+#: Discretisations read or made in this process, by cache key (a sweep's points share them).
+_KNOWN: dict[str, tuple] = {}
+
+
+@functools.lru_cache(maxsize=1)
+def _control_version() -> str | None:
+    """The installed python-control's version (the matrices depend on it), or None."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("control")
+    except PackageNotFoundError:
+        return None
+
+
 def _load_matrices(key: str | None):
     """(A, B, C, D) of a discretisation cached under ``key``, or None."""
     if key is None:
         return None
+    if key in _KNOWN:
+        return tuple(m.copy() for m in _KNOWN[key])
     path = cache_folder("lti") / f"{key}.npz"
     try:
         with np.load(path) as saved:
-            return tuple(np.array(saved[m], dtype=float) for m in "ABCD")
+            matrices = tuple(np.array(saved[m], dtype=float) for m in "ABCD")
     except (OSError, KeyError, ValueError):
         return None
+    _KNOWN[key] = tuple(m.copy() for m in matrices)
+    return matrices
 
 
 def _save_matrices(key: str | None, *matrices) -> None:
     """Cache a discretisation (bit for bit: npz keeps every float64); best effort."""
     if key is None:
         return
+    _KNOWN[key] = tuple(np.array(m, dtype=float) for m in matrices)
     path = cache_folder("lti") / f"{key}.npz"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -204,10 +224,8 @@ class LTI(Block):
 
     def _cache_key(self) -> str | None:
         """What the discrete matrices depend on, hashed (None: not cacheable)."""
-        from importlib.metadata import PackageNotFoundError, version
-        try:
-            control_version = version("control")
-        except PackageNotFoundError:
+        control_version = _control_version()
+        if control_version is None:
             return None
         params = {k: v for k, v in self.params.items() if k != "channels"}
         try:

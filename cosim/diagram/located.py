@@ -112,14 +112,37 @@ def _plain(node: Any, path: Path_, file: str, locations: dict, budget: _Budget) 
     return node
 
 
+#: Parsed documents kept per (text, file): a sweep or a test reads the same parts
+#: hundreds of times, and ruamel's round-trip parser costs about 10 ms per part file.
+_PARSED: dict[tuple[str, str], LocatedDoc] = {}
+
+#: Documents kept in :data:`_PARSED` at most (the oldest is dropped).
+PARSED_KEPT = 256
+
+
 def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
     """Parse YAML text into a :class:`LocatedDoc`.
+
+    The same text of the same file is parsed once per process; each call gets
+    its own copy, free to be edited.
 
     Raises
     ------
     DiagramError
         If the text is not valid YAML; names the line and column.
     """
+    key = (text, file)
+    parsed = _PARSED.get(key)
+    if parsed is None:
+        parsed = _parse(text, file)
+        if len(_PARSED) >= PARSED_KEPT:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[key] = parsed
+    # Locations are frozen and paths are tuples: only the data needs a deep copy.
+    return LocatedDoc(copy.deepcopy(parsed.data), dict(parsed.locations), parsed.file)
+
+
+def _parse(text: str, file: str) -> LocatedDoc:
     yaml = YAML(typ="rt")
     yaml.allow_duplicate_keys = False
     try:
