@@ -72,7 +72,7 @@ class Result(Recording):
 
 
 class Prepared:
-    """A plan, its audit spec and the loop chosen for it, ready to run once.
+    """A plan, its audit spec and the loop chosen for it, ready to run.
 
     Attributes
     ----------
@@ -82,15 +82,48 @@ class Prepared:
         The compiled loop (compiled or loaded already) or the Python loop.
     note : str
         Why that loop (see :func:`cosim.engine.engines.choose_loop`).
+    engine : str
+        The ``engine`` it was chosen with (``auto``, ``compiled``, ``python``).
+    profile : bool
+        Whether the compiled loop times each block.
     """
 
-    def __init__(self, plan: Plan, spec: AuditSpec, chosen: tuple):
+    def __init__(self, plan: Plan, spec: AuditSpec, chosen: tuple, engine: str = "auto",
+                 profile: bool = False):
         self.plan, self.spec = plan, spec
         self.loop, self.note = chosen
+        self.engine, self.profile = engine, profile
 
     def run(self, progress: bool = False) -> Result:
-        """Run the plan; faults end the run with what was recorded (see ``Result.status``)."""
+        """Run the plan; faults end the run with what was recorded (see ``Result.status``).
+
+        Run once, then :meth:`renew` (or plan anew) before running again.
+        """
         return Result(run_chosen(self.plan, (self.loop, self.note), progress), self.spec)
+
+    def renew(self, simulation: Diagram) -> bool:
+        """Get ready to run ``simulation``, a diagram of the same structure (a sweep's
+        next point), without planning it anew; see :meth:`cosim.engine.plan.Plan.renew`.
+
+        Returns
+        -------
+        bool
+            False, with nothing changed, when the structure differs: plan it anew.
+
+        Raises
+        ------
+        DiagramError
+            A value a block refuses; then close this, or renew it again.
+        """
+        if not self.plan.renew(simulation):
+            return False
+        self.spec = build_spec(self.plan)
+        self.loop, self.note = choose_loop(self.plan, self.engine, self.profile)
+        return True
+
+    def close(self) -> None:
+        """Release the plan's FMUs; safe to call twice."""
+        self.plan.close()
 
 
 class Simulation(Diagram):
@@ -117,13 +150,13 @@ class Simulation(Diagram):
         """
         return Plan(self, **options)
 
-    @contextmanager
-    def prepared(self, stop_time: float | None = None, engine: str | None = None,
-                 profile: bool = False, **options) -> Iterator[Prepared]:
-        """Plan, check the audit section and choose (compile) the loop; close on exit.
+    def prepare(self, stop_time: float | None = None, engine: str | None = None,
+                profile: bool = False, **options) -> Prepared:
+        """Plan, check the audit section and choose (compile) the loop.
 
         ``engine`` (``auto``, ``compiled``, ``python``) overrides the diagram's
-        ``engine:``; ``profile`` times each block in the compiled loop.
+        ``engine:``; ``profile`` times each block in the compiled loop. The caller
+        closes what it gets (:meth:`Prepared.close`); :meth:`prepared` does that.
 
         Raises
         ------
@@ -132,10 +165,22 @@ class Simulation(Diagram):
         """
         plan = self.plan(stop_time=stop_time, **options)
         try:
+            engine = engine or self.engine
             spec = build_spec(plan)
-            yield Prepared(plan, spec, choose_loop(plan, engine or self.engine, profile))
-        finally:
+            return Prepared(plan, spec, choose_loop(plan, engine, profile), engine, profile)
+        except BaseException:
             plan.close()
+            raise
+
+    @contextmanager
+    def prepared(self, stop_time: float | None = None, engine: str | None = None,
+                 profile: bool = False, **options) -> Iterator[Prepared]:
+        """:meth:`prepare`, closed on exit."""
+        ready = self.prepare(stop_time, engine, profile, **options)
+        try:
+            yield ready
+        finally:
+            ready.close()
 
     def run(self, stop_time: float | None = None, progress: bool = False,
             engine: str | None = None, profile: bool = False, **options) -> Result:

@@ -28,6 +28,7 @@ from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import UnknownBlockType, block_type
 from cosim.diagram.located import relative_to_source
 from cosim.diagram.model import Diagram
+from cosim.diagram.structure import structure_key
 from cosim.diagram.time_grid import grid_problem
 from cosim.engine.coupling import plan_corrections
 from cosim.engine.schedule import AlgebraicLoop, evaluation_order, find_algebraic_loop
@@ -176,43 +177,121 @@ class Plan:
         for spec in self.diagram.blocks:
             self.block_paths[spec.name] = spec.path
             spec, step = self._without_unknown_parameters(spec, problems)
-            try:
-                if spec.fmu is not None:
-                    block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
-                                     spec.fmi_type, spec.substeps, spec.energy.get("stored"),
-                                     spec.energy.get("dissipated"), spec.vectors,
-                                     spec.energy.get("passive_one_port", False),
-                                     spec.solver, spec.tolerance)
-                    block.supplied_energy = spec.energy.get("supplied")
-                else:
-                    cls = block_type(spec.type)
-                    if spec.step is None and cls.default_step is not None:
-                        step = self._default_step(cls, spec, problems)
-                    for key in ("ports", "vectors", "energy", "solver", "tolerance"):
-                        if getattr(spec, key):
-                            raise BlockConfigError(
-                                f"'{key}:' describes FMUs; native block type {spec.type} "
-                                "declares its own", None, f"remove '{key}:'")
-                    block = cls(spec.name, self._resolve_paths(cls, spec), step)
-            except UnknownBlockType as exc:
+            built = self._build_block(spec, step, problems)
+            if built is None:
                 self.failed.add(spec.name)
-                problems.add(exc.message, self.diagram.where(spec.path + ("type",)),
-                             spec.path + ("type",), exc.suggestion)
                 continue
-            except BlockConfigError as exc:
-                self.failed.add(spec.name)
-                path = spec.path + (("parameters", exc.parameter) if exc.parameter else ())
-                if exc.parameter and exc.parameter not in spec.parameters:
-                    path = spec.path + ("parameters",) if spec.parameters else spec.path
-                problems.add(str(exc), self.diagram.where(path), path, exc.suggestion)
+            self.blocks.append(built[0])
+            self.ratios.append(int(round(built[1] / self.base_step)))
+
+    def _build_block(self, spec, step: float, problems: ProblemCollector,
+                     fmu_block: FmuBlock | None = None):
+        """``(block, step)`` of one block spec, or None with the problem added.
+
+        ``fmu_block``: an FMU block to take ``spec``'s parameters instead of loading
+        the FMU again (see :meth:`renew`).
+        """
+        try:
+            if fmu_block is not None:
+                fmu_block.reparameterize(spec.parameters)
+                return fmu_block, step
+            if spec.fmu is not None:
+                block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
+                                 spec.fmi_type, spec.substeps, spec.energy.get("stored"),
+                                 spec.energy.get("dissipated"), spec.vectors,
+                                 spec.energy.get("passive_one_port", False),
+                                 spec.solver, spec.tolerance)
+                block.supplied_energy = spec.energy.get("supplied")
+                return block, step
+            cls = block_type(spec.type)
+            if spec.step is None and cls.default_step is not None:
+                step = self._default_step(cls, spec, problems)
+            for key in ("ports", "vectors", "energy", "solver", "tolerance"):
+                if getattr(spec, key):
+                    raise BlockConfigError(
+                        f"'{key}:' describes FMUs; native block type {spec.type} "
+                        "declares its own", None, f"remove '{key}:'")
+            return cls(spec.name, self._resolve_paths(cls, spec), step), step
+        except UnknownBlockType as exc:
+            problems.add(exc.message, self.diagram.where(spec.path + ("type",)),
+                         spec.path + ("type",), exc.suggestion)
+        except BlockConfigError as exc:
+            path = spec.path + (("parameters", exc.parameter) if exc.parameter else ())
+            if exc.parameter and exc.parameter not in spec.parameters:
+                path = spec.path + ("parameters",) if spec.parameters else spec.path
+            problems.add(str(exc), self.diagram.where(path), path, exc.suggestion)
+        except (CosimError, OSError) as exc:
+            path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
+            problems.add(str(exc), self.diagram.where(path), path, _fmu_hint(exc))
+        return None
+
+    def renew(self, diagram: Diagram) -> bool:
+        """Become the plan of ``diagram``, a diagram of the same structure; for sweeps.
+
+        The points of a sweep differ in parameter values and event values or times
+        only. Instead of planning each anew (every FMU loaded and instantiated, every
+        signal resolved), the plan keeps its layout, connections, schedule,
+        recording columns and FMU instances: native blocks are built again from
+        ``diagram`` (which checks their values), each FMU instance is reset
+        (``fmi2Reset`` / ``fmi3Reset``, as if just instantiated) and takes the new
+        start values when the run initializes it, the events are resolved again and
+        every array is set to its initial values. A run then gives the bits a fresh
+        plan of ``diagram`` gives.
+
+        Returns
+        -------
+        bool
+            False, with the plan untouched, when ``diagram`` differs in structure
+            (:func:`cosim.diagram.structure.structure_key`), when a block's signals,
+            states or parameter vector would change shape, or when an FMU is run as
+            model exchange (its integrator keeps state of its own).
+
+        Raises
+        ------
+        DiagramError
+            A value a block or an event refuses. The plan is then neither of the two
+            diagrams: renew it again or close it.
+        """
+        if not self.blocks or structure_key(diagram) != structure_key(self.diagram):
+            return False
+        specs = diagram.blocks
+        olds = self.blocks[:len(specs)]
+        if any(isinstance(b, FmuBlock) and not b.resettable for b in olds):
+            return False
+        previous, self.diagram = self.diagram, diagram
+        problems = ProblemCollector()
+        fresh: list = []
+        for spec, old in zip(specs, olds):
+            if isinstance(old, FmuBlock):
+                fresh.append(None)
                 continue
-            except (CosimError, OSError) as exc:
-                self.failed.add(spec.name)
-                path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
-                problems.add(str(exc), self.diagram.where(path), path, _fmu_hint(exc))
+            spec, step = self._without_unknown_parameters(spec, problems)
+            built = self._build_block(spec, step, problems)
+            fresh.append(built[0] if built else None)
+        if not problems.problems and any(new is not None and _shape(new) != _shape(old)
+                                         for new, old in zip(fresh, olds)):
+            self.diagram = previous
+            return False
+        for spec, old in zip(specs, olds):
+            if isinstance(old, FmuBlock):
+                spec, step = self._without_unknown_parameters(spec, problems)
+                self._build_block(spec, step, problems, fmu_block=old)
+        problems.raise_if_any()
+        for i, new in enumerate(fresh):
+            if new is None:
+                self.blocks[i].reset()
                 continue
-            self.blocks.append(block)
-            self.ratios.append(int(round(step / self.base_step)))
+            new.live_inputs, new.live_outputs = olds[i].live_inputs, olds[i].live_outputs
+            self.blocks[i] = self.slots[i].block = new
+        self._resolve_events(self.layout, problems)
+        problems.raise_if_any()
+        self._initial_values()
+        for i, new in enumerate(fresh):
+            if new is not None:
+                slot = self.slots[i]
+                self._bind(slot)
+                slot.output, slot.update = new.output, new.update
+        return True
 
     def _without_unknown_parameters(self, spec, problems: ProblemCollector):
         """(spec, step): a native block's spec without the parameters its type does not
@@ -459,13 +538,6 @@ class Plan:
             p = self.p[p_at:p_at + p_parts[i].size]
             x_at += n_states[i]
             p_at += p_parts[i].size
-            pos = 0
-            for sig in block.input_signals:
-                if sig.default is not None:
-                    u[pos:pos + sig.size] = sig.default
-                pos += sig.size
-            x[:] = block.initial_state()
-            p[:] = p_parts[i]
             wires = by_block[i]
             gain = np.array([w[2] for w in wires])
             self.slots.append(Slot(
@@ -476,10 +548,23 @@ class Plan:
                 # Only outputs someone reads make a block wait for its inputs.
                 any(set(s.feedthrough) & live[i] for s in block.output_signals
                     if s.name in used[i])))
+        self._initial_values()
         for slot in self.slots:
             self._bind(slot)
             # A block may pick specialised step functions when it binds.
             slot.output, slot.update = slot.block.output, slot.block.update
+
+    def _initial_values(self) -> None:
+        """Every signal at zero or its input default, states initial, parameters given."""
+        self.s[:] = 0.0
+        for slot in self.slots:
+            block, pos = slot.block, 0
+            for sig in block.input_signals:
+                if sig.default is not None:
+                    slot.u[pos:pos + sig.size] = sig.default
+                pos += sig.size
+            slot.x[:] = block.initial_state()
+            slot.p[:] = block.parameter_vector()
 
     def _bind(self, slot: Slot) -> None:
         """Hand a block its views; an FMU that cannot be loaded or instantiated is a
@@ -535,6 +620,17 @@ def _signals_touching(layout: Layout, indices: set[int], direction: str) -> list
                                                    for i in range(slot.size)):
                 out[b].add(slot.name)
     return out
+
+
+def _shape(block: Block) -> tuple:
+    """What of a block the plan's layout, schedule, meters and audit were built on."""
+    def signals(sigs):
+        return tuple((s.name, s.size, s.unit, s.feedthrough, s.kind) for s in sigs)
+    return (type(block), signals(block.input_signals), signals(block.output_signals),
+            block.num_states(), block.parameter_vector().size, block.ports, block.step,
+            block.stored_energy, block.dissipated_energy,
+            getattr(block, "supplied_energy", None), block.passive_one_port,
+            block.discrete_time)
 
 
 def _fmu_hint(exc: Exception) -> str | None:

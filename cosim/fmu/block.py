@@ -413,6 +413,29 @@ class FmuBlock(Block):
         """``update`` of a co-simulation FMU whose inputs never change."""
         self.instance.do_step(t, h)
 
+    # ----------------------------------------------------------------- another run
+    @property
+    def resettable(self) -> bool:
+        """Whether :meth:`reset` can make the instance new: co-simulation FMUs. A
+        model-exchange FMU's integrator keeps state of its own."""
+        return not self.model_exchange
+
+    def reparameterize(self, parameters: dict | None) -> None:
+        """Take other parameter values (start values set when the run initializes).
+
+        Raises
+        ------
+        BlockConfigError
+            A value the FMU's model description does not allow; nothing changes.
+        """
+        given = dict(parameters or {})
+        self.params = self._resolve_parameters(given)
+        self.given = given
+
+    def reset(self) -> None:
+        """Make the instance as if just instantiated, for another run (``fmi*Reset``)."""
+        self.instance.reset()
+
     def set_parameter(self, name, value, p) -> None:
         spec = self._parameter_spec(name)
         if not spec.tunable:

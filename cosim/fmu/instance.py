@@ -193,6 +193,14 @@ class FmuInstance(ABC):
         self.call(f"{self.PREFIX}ExitInitializationMode")
         self._initialized = True
 
+    def reset(self) -> None:
+        """``fmi*Reset``: the instance as if just instantiated, its log emptied."""
+        if self._initialized:
+            self.call(f"{self.PREFIX}Terminate")
+        self.call(f"{self.PREFIX}Reset")
+        self._initialized = False
+        self.log.clear()
+
     def free(self) -> None:
         """Terminate (if initialized) and free the instance, then unload the library."""
         if self._handle is None:

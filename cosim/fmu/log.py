@@ -32,3 +32,7 @@ class FmuLog:
         """The last ``n`` messages as indented lines ('' when there are none)."""
         lines = list(self.messages)[-n:]
         return "".join(f"\n    {line}" for line in lines)
+
+    def clear(self) -> None:
+        """Forget every message (the instance starts another run)."""
+        self.messages.clear()
