@@ -228,7 +228,7 @@ def cmd_sweep(args) -> int:
                           workers=args.workers, out=folder.staging,
                           keep_series=args.keep_series, timeout_s=args.timeout,
                           progress=not args.quiet, overrides=_overrides(args.set),
-                          validate=args.validate)
+                          validate=args.validate, reuse=not args.fresh)
         out = folder.commit()
     finally:
         folder.discard()
@@ -254,7 +254,8 @@ TABLE_ROWS = 40
 def points_table(frame) -> str:
     """The sweep's points as a text table: the swept values, status, passivity verdicts
     and margins (status cut to its first words; the rest is in sweep.parquet)."""
-    axes = [c for c in frame.columns[1:] if c not in ("seed", "status", "wall_time_s", "tries")
+    from cosim.sweep.run import FIXED
+    axes = [c for c in frame.columns[1:] if c not in FIXED
             and ":" not in c and c not in ("qE_max_deg", "locked_empty_s", "shape_empty_s")]
     shown = ["point", *axes, "status"] + [c for c in frame.columns
                                           if c.startswith(("passed:", "margin_J:"))][:4]
@@ -388,6 +389,9 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--validate", choices=["all", "first"], default="all",
                      help="plan every point on the client before running (default), or "
                           "only the first")
+    swp.add_argument("--fresh", action="store_true",
+                     help="plan every point anew instead of resetting the previous point's "
+                          "FMUs (fmi2Reset) and keeping its plan and loop")
     swp.add_argument("--quiet", action="store_true", help="no progress bar")
     swp.set_defaults(func=cmd_sweep)
 

@@ -29,6 +29,7 @@ from cosim.diagram.load import resolve_includes, load_doc
 from cosim.diagram.located import LocatedDoc, read_yaml, relative_to_source
 from cosim.errors import CosimError, DiagramError, Location, Problem, did_you_mean
 from cosim.fmu.build import resolve_fmu
+from cosim.energy.spec import build_spec
 from cosim.pipeline import Simulation
 from cosim.sweep.points import Point, check_range
 from cosim.sweep.worker import Task
@@ -170,9 +171,33 @@ def _file_parameters(diagram) -> list[tuple[tuple, Path]]:
     return out
 
 
+class _Checker:
+    """Checks points as ``cosim validate`` would, with one plan renewed from point to
+    point while the structure stays (see :meth:`cosim.engine.plan.Plan.renew`): a
+    sweep of 200 points loads its FMUs once, not 200 times."""
+
+    def __init__(self):
+        self.plan = None
+
+    def check(self, simulation: Simulation) -> None:
+        """Raise what ``simulation.validate()`` raises."""
+        if self.plan is not None:
+            if self.plan.renew(simulation):
+                build_spec(self.plan)
+                return
+            self.close()
+        self.plan = simulation.plan()
+        build_spec(self.plan)
+
+    def close(self) -> None:
+        if self.plan is not None:
+            self.plan.close()
+            self.plan = None
+
+
 def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[str, Any],
-                timeout_s: float | None, keep_series: bool, validate: str = "all"
-                ) -> tuple[list[Task], dict[str, Blob]]:
+                timeout_s: float | None, keep_series: bool, validate: str = "all",
+                reuse: bool = True) -> tuple[list[Task], dict[str, Blob]]:
     """Build, check and package every point.
 
     Parameters
@@ -188,6 +213,9 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
     validate : {"all", "first"}
         Plan (load the FMUs, check ports, units, events) every point, or only
         the first; the YAML-level checks run for every point in any case.
+    reuse : bool
+        Let each worker run a point on the plan of its previous point when their
+        structure is the same (:attr:`cosim.sweep.worker.Task.reuse`).
 
     Returns
     -------
@@ -217,34 +245,39 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
             by_path[path] = sha
         return by_path[path]
 
-    for point in points:
-        point_overrides = {**dict(overrides), **point.values}
-        try:
-            diagram = load_doc(copy.deepcopy(experiment.doc), experiment.path, point_overrides)
-            if validate == "all" or point.index == points[0].index:
-                Simulation.of(diagram).validate()
-            files = []
-            for spec in diagram.blocks:
-                if spec.fmu is not None:
-                    sha = blob_of(spec.fmu, resolve_fmu(spec.fmu))
-                    files.append((spec.path + ("fmu",), sha, blobs[sha].name))
-            for where, path in _file_parameters(diagram):
-                if path.is_file():
-                    sha = blob_of(path, path)
-                    files.append((where, sha, blobs[sha].name))
-        except Exception as exc:  # noqa: BLE001 - also an FMU unbuildable, a file unreadable
-            found = exc.problems if isinstance(exc, DiagramError) else [
-                Problem(f"{type(exc).__name__}: {exc}", Location(str(experiment.path)))]
-            for p in found:   # a problem of the experiment itself is shown once
-                if str(p) not in seen:
-                    seen.add(str(p))
-                    problems.append(_with_point(p, point))
-            continue
-        doc = diagram.doc
-        for where, _sha, _name in files:   # the worker writes the real file name in
-            _set(doc.data, where, f"<sweep file {_sha[:12]}>")
-        tasks.append(Task(point.index, doc, str(experiment.path), point_overrides, files,
-                          timeout_s, keep_series))
+    checker = _Checker()
+    try:
+        for point in points:
+            point_overrides = {**dict(overrides), **point.values}
+            try:
+                diagram = load_doc(copy.deepcopy(experiment.doc), experiment.path,
+                                   point_overrides)
+                if validate == "all" or point.index == points[0].index:
+                    checker.check(Simulation.of(diagram))
+                files = []
+                for spec in diagram.blocks:
+                    if spec.fmu is not None:
+                        sha = blob_of(spec.fmu, resolve_fmu(spec.fmu))
+                        files.append((spec.path + ("fmu",), sha, blobs[sha].name))
+                for where, path in _file_parameters(diagram):
+                    if path.is_file():
+                        sha = blob_of(path, path)
+                        files.append((where, sha, blobs[sha].name))
+            except Exception as exc:  # noqa: BLE001 - also an FMU unbuildable, a file unreadable
+                found = exc.problems if isinstance(exc, DiagramError) else [
+                    Problem(f"{type(exc).__name__}: {exc}", Location(str(experiment.path)))]
+                for p in found:   # a problem of the experiment itself is shown once
+                    if str(p) not in seen:
+                        seen.add(str(p))
+                        problems.append(_with_point(p, point))
+                continue
+            doc = diagram.doc
+            for where, _sha, _name in files:   # the worker writes the real file name in
+                _set(doc.data, where, f"<sweep file {_sha[:12]}>")
+            tasks.append(Task(point.index, doc, str(experiment.path), point_overrides, files,
+                              timeout_s, keep_series, reuse=reuse))
+    finally:
+        checker.close()
     if problems:
         raise DiagramError(problems)
     return tasks, blobs

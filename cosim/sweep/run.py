@@ -43,7 +43,7 @@ WORKER_WAIT_S = 120.0
 RETRIES_AFTER_A_DEATH = 1
 
 #: Leading columns of every sweep table (the swept paths come after ``point``).
-FIXED = ("seed", "status", "wall_time_s", "tries")
+FIXED = ("seed", "status", "wall_time_s", "tries", "plan")
 
 
 def _distributed():
@@ -112,7 +112,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
 
     Columns: ``point``, one per swept path, ``seed``, ``status``,
     ``wall_time_s``, ``tries`` (workers that ran the point: 2 after one died running
-    it), then the headline figures in the order first met.
+    it), ``plan`` (``"new"``, or ``"renewed"`` when the worker ran it on the plan of
+    its previous point), then the headline figures in the order first met.
     A point without an outcome is ``"interrupted"``.
     """
     figures: list[str] = []
@@ -135,6 +136,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
                                      for o in got], dtype="float64")
     # How many workers ran the point: more than 1 when a worker died running it.
     data["tries"] = pd.Series([o.get("tries", 1) if o else 0 for o in got], dtype="int64")
+    # "renewed": the worker ran the point on its previous point's plan (FMUs reset).
+    data["plan"] = pd.Series([str(o.get("plan", "")) if o else "" for o in got], dtype=object)
     for key in order:
         cells = [o.get(key) if o else None for o in got]
         if key.startswith(VERDICTS):
@@ -151,7 +154,7 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
               workers: int | None = None, out: str | Path | None = None,
               keep_series: bool = False, timeout_s: float | None = None,
               progress: bool = True, overrides: Mapping[str, Any] | None = None,
-              validate: str = "all") -> pd.DataFrame:
+              validate: str = "all", reuse: bool = True) -> pd.DataFrame:
     """Run a parameter sweep of an experiment on Dask distributed.
 
     Parameters
@@ -191,6 +194,12 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     validate : {"all", "first"}
         Plan every point on the client before running (FMUs loaded, every
         check ``cosim validate`` makes), or only the first.
+    reuse : bool
+        Run each point on its worker's plan of the previous point when only
+        parameter values and event values or times differ: native blocks built
+        anew, FMU instances reset (``fmi2Reset``) instead of loaded, the compiled
+        loop kept; bit-identical to planning anew. False plans every point anew
+        (for an FMU whose reset is broken).
 
     Returns
     -------
@@ -202,7 +211,9 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
         ``margin_J:<group>.<check>``, ``residual_J:<bond>``, ``coupling_passed:<bond>``,
         and those of the block types that register some, see
         :mod:`cosim.sweep.headline`; NaN where a run did not finish).
-        ``df.attrs`` holds ``experiment``, ``interrupted`` and ``wall_time_s``.
+        ``df.attrs`` holds ``experiment``, ``interrupted``, ``wall_time_s``,
+        ``workers`` and ``phases`` (seconds spent checking the points on the client,
+        starting the cluster, running the points and closing it).
 
     Raises
     ------
@@ -226,26 +237,35 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     seed = seed if seed is not None else (section.get("seed") or 0)
     points = make_points(grid, ranges, random, seed)
     axes = list(grid) + list(ranges)
-    tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series, validate)
+    tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series, validate,
+                               reuse)
+    t_checked = time.perf_counter()
     out = Path(out) if out is not None else None
     client, cluster = _connect(scheduler, workers)
     try:
         n_workers = len(client.nthreads())
+        t_connected = time.perf_counter()
         outcomes, interrupted = run_tasks(client, tasks, blobs, out, progress)
+        t_ran = time.perf_counter()
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     frame = results_frame(points, axes, outcomes)
     wall = time.perf_counter() - t0
+    # Where the sweep's time went [s]: reading and checking every point on the client,
+    # starting (or joining) the cluster, running the points, and closing it.
+    phases = {"check_s": t_checked - t0, "cluster_s": t_connected - t_checked,
+              "run_s": t_ran - t_connected, "close_s": wall - (t_ran - t0)}
     frame.attrs = {"experiment": str(exp.path), "interrupted": interrupted,
-                   "wall_time_s": wall}
+                   "wall_time_s": wall, "phases": phases, "workers": n_workers}
     if out is not None:
         info = {"experiment": str(exp.path), "grid": {k: list(v) for k, v in grid.items()},
                 "ranges": {k: list(v) for k, v in ranges.items()}, "random": random,
                 "seed": seed, "overrides": dict(overrides or {}), "axes": axes,
                 "points": len(points), "scheduler": scheduler or "embedded LocalCluster",
                 "workers": n_workers, "timeout_s": timeout_s, "interrupted": interrupted,
+                "reuse": reuse, "phases": phases,
                 "status_counts": {str(k): int(v) for k, v in
                                   frame["status"].map(_status_kind).value_counts().items()},
                 "wall_time_s": wall}

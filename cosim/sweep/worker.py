@@ -42,12 +42,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import RunAborted, RunTimeout
-from cosim.pipeline import Simulation
+from cosim.pipeline import Prepared, Simulation
 from cosim.scratch import folder
 from cosim.sweep.headline import headline
 
 #: Seconds between two attempts to interrupt a run past its deadline.
 RESEND_S = 1.0
+
+
+class _Dropped(Exception):
+    """A run that did not end with status ok: its plan is not kept."""
 
 
 @dataclass
@@ -72,6 +76,9 @@ class Task:
         Return the recorded time series too.
     sweep : str or None
         Identifier of the sweep (set by the client), for :func:`abort_running`.
+    reuse : bool
+        Run the point on the plan of the worker's previous point when it has the same
+        structure (:meth:`cosim.pipeline.Prepared.renew`), instead of planning anew.
     """
 
     index: int
@@ -82,6 +89,7 @@ class Task:
     timeout_s: float | None = None
     keep_series: bool = False
     sweep: str | None = None
+    reuse: bool = True
 
 
 def dask_setup(worker) -> None:
@@ -279,14 +287,58 @@ def run_point(task: Task, blobs: dict) -> dict:
     return out
 
 
+#: thread ident -> the plan of the last point that thread ran, kept for the next one.
+_KEPT: dict[int, Prepared] = {}
+
+
+def _ready_for(simulation: Simulation) -> tuple[Prepared, bool]:
+    """``(prepared, renewed)``: a plan of ``simulation`` ready to run, this thread's
+    last one renewed when the point has its structure (FMU instances reset, not
+    loaded again; ``renewed`` True), else a new one."""
+    thread = threading.get_ident()
+    kept = _KEPT.pop(thread, None)
+    if kept is not None:
+        try:
+            if kept.renew(simulation):
+                _KEPT[thread] = kept
+                return kept, True
+        except BaseException:
+            kept.close()
+            raise
+        kept.close()
+    ready = simulation.prepare()   # compiling is not the run's time
+    _KEPT[thread] = ready
+    return ready, False
+
+
+def forget_kept() -> None:
+    """Close the plan this thread kept (its FMU instances are freed)."""
+    kept = _KEPT.pop(threading.get_ident(), None)
+    if kept is not None:
+        kept.close()
+
+
 def _run(task: Task, blobs: dict, out: dict) -> dict:
     doc = task.doc
     for where, sha, name in task.files:
         _set(doc.data, tuple(where), str(materialize(sha, name, blobs[sha])))
     simulation = Simulation(doc, Path(task.source) if task.source else None,
                             dict(task.overrides))
-    with simulation.prepared() as ready:  # compiling is not the run's time
+    if not task.reuse:
+        forget_kept()
+    ready, renewed = _ready_for(simulation)
+    out["plan"] = "renewed" if renewed else "new"
+    try:
         reason, result = call_guarded(ready.run, task.timeout_s, task.sweep)
+        if reason is not None or result.status != "ok":
+            raise _Dropped
+    except BaseException as exc:
+        # A run that did not end well may leave an FMU in any state: plan anew.
+        forget_kept()
+        if not isinstance(exc, _Dropped):
+            raise
+    if not task.reuse:
+        forget_kept()
     if reason is not None:
         raise reason
     figures: dict = {}
