@@ -67,7 +67,8 @@ cosim_instance *cosim_new(const char *name, int is_cs, int logging_on,
     inst->name = malloc(len);
     inst->values = calloc(1, inst->values_size);
     inst->work = calloc(4 * m->nx + 1, sizeof(double));
-    if (!inst->name || !inst->values || !inst->work) {
+    inst->vars.w = m->n_work ? calloc(m->n_work, sizeof(double)) : NULL;
+    if (!inst->name || !inst->values || !inst->work || (m->n_work && !inst->vars.w)) {
         cosim_free(inst);
         return NULL;
     }
@@ -93,12 +94,14 @@ void cosim_free(cosim_instance *inst)
     free(inst->name);
     free(inst->values);
     free(inst->work);
+    free(inst->vars.w);
     free(inst);
 }
 
 void cosim_reset(cosim_instance *inst)
 {
     memset(inst->values, 0, inst->values_size);
+    if (inst->vars.w) memset(inst->vars.w, 0, MODEL.n_work * sizeof(double));
     MODEL.set_defaults(&inst->vars);
     inst->vars.r[0] = 0.0;
     inst->mode = MODE_INSTANTIATED;

@@ -62,6 +62,15 @@
  *                     fmi2NewDiscreteStates (nextEventTime), so the importer
  *                     ends a step exactly there and calls event().
  *
+ * Scratch memory
+ * --------------
+ *   v->w holds n_work doubles per instance, zeroed at instantiation and
+ *   reset.  It is NOT part of the FMU state (GetFMUState, serialization): a
+ *   restored state finds whatever the scratch held last.  So it may only hold
+ *   what is recomputed whenever it would differ, e.g. a memo of an expensive
+ *   function of the states together with the exact bits of the arguments it
+ *   was computed for (planar2link keeps sin and cos of its joint angles).
+ *
  * Co-Simulation integrates with classical fixed-step RK4: every
  * communication step h is split into n exactly equal substeps h/n, where n
  * is the Integer parameter at integer vr `n_substeps_vr` (n >= 1).
@@ -80,6 +89,7 @@ typedef struct cosim_vars {
     int32_t *i;       /* Integer values */
     int32_t *b;       /* Boolean values, 0 or 1 */
     void    *instance; /* owning instance (opaque; for cosim_log_error) */
+    double  *w;       /* n_work doubles of model scratch memory, or NULL (see below) */
 } cosim_vars;
 
 typedef struct cosim_model {
@@ -102,6 +112,7 @@ typedef struct cosim_model {
     int  (*event_indicators)(cosim_vars *v, double *z);                /* or NULL */
     int  (*event)(cosim_vars *v, int *states_changed);                 /* or NULL */
     double (*next_event_time)(cosim_vars *v);                          /* or NULL */
+    size_t n_work;                 /* doubles of scratch memory v->w (0: none) */
 } cosim_model;
 
 /* Defined by the model source file. */

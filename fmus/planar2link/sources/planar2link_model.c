@@ -34,6 +34,7 @@
  * FMU can be instantiated any number of times (master and slave robots).
  */
 #include <math.h>
+#include <string.h>
 
 #include "cosim_model.h"
 
@@ -180,12 +181,48 @@ static int initialize(cosim_vars *v)
     return 0;
 }
 
-/* The Jacobian J = dp/dq at the current q (row-major j[0..3]) and, if p is
-   not NULL, the tip position. */
-static void kinematics(const double *r, double j[4], double *p)
+/* sin and cos of q1, q2 and q1 + q2, memoized in the scratch memory v->w
+   together with the exact bits of the q they belong to.  An RK4 doStep
+   evaluates the equations at the state it ends with three times: the refresh
+   of the derivatives and of the outputs after the step, and the first stage of
+   the next step (the inputs differ, q does not).  The memo computes the three
+   sincos once for the three; the values are those of the calls it saves (the
+   same functions of the same arguments, and glibc's sincos gives the bits of
+   sin and cos). */
+enum { W_VALID, W_Q1, W_Q2, W_S1, W_C1, W_S2, W_C2, W_S12, W_C12, N_WORK };
+
+static int same_bits(double a, double b)
 {
-    double q1 = r[R_Q_1], q12 = r[R_Q_1] + r[R_Q_2];
-    double c1 = cos(q1), s1 = sin(q1), c12 = cos(q12), s12 = sin(q12);
+    uint64_t x, y;
+    memcpy(&x, &a, sizeof x);
+    memcpy(&y, &b, sizeof y);
+    return x == y;
+}
+
+static const double *trig(cosim_vars *v)
+{
+    double *w = v->w;
+    const double *r = v->r;
+    double q1 = r[R_Q_1], q2 = r[R_Q_2], q12;
+    if (w[W_VALID] != 0.0 && same_bits(w[W_Q1], q1) && same_bits(w[W_Q2], q2)) return w;
+    q12 = q1 + q2;
+    w[W_S1] = sin(q1);
+    w[W_C1] = cos(q1);
+    w[W_S2] = sin(q2);
+    w[W_C2] = cos(q2);
+    w[W_S12] = sin(q12);
+    w[W_C12] = cos(q12);
+    w[W_Q1] = q1;
+    w[W_Q2] = q2;
+    w[W_VALID] = 1.0;
+    return w;
+}
+
+/* The Jacobian J = dp/dq at the current q (row-major j[0..3], from the memo
+   `t` of trig()) and, if p is not NULL, the tip position. */
+static void kinematics(const double *r, const double *t, double j[4], double *p)
+{
+    double c1 = t[W_C1], s1 = t[W_S1], c12 = t[W_C12], s12 = t[W_S12];
     double l1 = r[R_L1], l2 = r[R_L2];
     j[0] = -l1 * s1 - l2 * s12;   /* dp_x/dq1 */
     j[1] = -l2 * s12;             /* dp_x/dq2 */
@@ -210,7 +247,8 @@ static int derivatives(cosim_vars *v)
 {
     double *r = v->r;
     double w1 = r[R_QD_1], w2 = r[R_QD_2];
-    double c2 = cos(r[R_Q_2]), s2 = sin(r[R_Q_2]);
+    const double *t = trig(v);
+    double c2 = t[W_C2], s2 = t[W_S2];
     double b = r[R_B], d = r[R_D];
     double m11 = r[R_A] + 2.0 * b * c2, m12 = d + b * c2, m22 = d;
     double h = -b * s2;
@@ -220,7 +258,7 @@ static int derivatives(cosim_vars *v)
     if (check_friction(v)) return 1;
     f1 = r[R_VISCOUS_1] * w1 + coulomb(r[R_COULOMB_1], w1, r[R_V_EPS]);
     f2 = r[R_VISCOUS_2] * w2 + coulomb(r[R_COULOMB_2], w2, r[R_V_EPS]);
-    kinematics(r, j, NULL);
+    kinematics(r, t, j, NULL);
     vx = j[0] * w1 + j[1] * w2;
     vy = j[2] * w1 + j[3] * w2;
     /* M qdd = tau + J^T F - C qd - tau_f, solved by Cramer's rule (det > 0). */
@@ -241,10 +279,11 @@ static int outputs(cosim_vars *v)
 {
     double *r = v->r;
     double w1 = r[R_QD_1], w2 = r[R_QD_2];
-    double c2 = cos(r[R_Q_2]), b = r[R_B], d = r[R_D];
+    const double *t = trig(v);
+    double c2 = t[W_C2], b = r[R_B], d = r[R_D];
     double m11 = r[R_A] + 2.0 * b * c2, m12 = d + b * c2, m22 = d;
     double j[4], p[2];
-    kinematics(r, j, p);
+    kinematics(r, t, j, p);
     r[R_P_X] = p[0];
     r[R_P_Y] = p[1];
     r[R_V_X] = j[0] * w1 + j[1] * w2;
@@ -269,4 +308,5 @@ const cosim_model COSIM_MODEL = {
     .derivatives = derivatives,
     .outputs = outputs,
     .after_substep = NULL,
+    .n_work = N_WORK,
 };
