@@ -33,6 +33,7 @@
  * All data live in the instance's value arrays: no global state, so one
  * FMU can be instantiated any number of times (master and slave robots).
  */
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -121,10 +122,18 @@ static void set_defaults(cosim_vars *v)
 }
 
 /* Friction parameters are tunable: checked at initialization and whenever
-   the equations are evaluated (a few comparisons). */
+   the equations are evaluated (a few comparisons: the usual case, all valid,
+   is one expression without the table and its loop, which cost more than the
+   arm's dynamics). For x >= 0, isfinite(x) is x <= DBL_MAX; NaN fails both. */
 static int check_friction(cosim_vars *v)
 {
     const double *r = v->r;
+    if (r[R_VISCOUS_1] >= 0.0 && r[R_VISCOUS_1] <= DBL_MAX
+        && r[R_VISCOUS_2] >= 0.0 && r[R_VISCOUS_2] <= DBL_MAX
+        && r[R_COULOMB_1] >= 0.0 && r[R_COULOMB_1] <= DBL_MAX
+        && r[R_COULOMB_2] >= 0.0 && r[R_COULOMB_2] <= DBL_MAX
+        && r[R_V_EPS] > 0.0 && r[R_V_EPS] <= DBL_MAX)
+        return 0;
     static const struct { unsigned vr; const char *name, *unit; } P[] = {
         {R_VISCOUS_1, "viscous_1", "N.m.s/rad"},
         {R_VISCOUS_2, "viscous_2", "N.m.s/rad"},
