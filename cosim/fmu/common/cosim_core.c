@@ -66,7 +66,7 @@ cosim_instance *cosim_new(const char *name, int is_cs, int logging_on,
                       + (m->n_integer + m->n_boolean) * sizeof(int32_t);
     inst->name = malloc(len);
     inst->values = calloc(1, inst->values_size);
-    inst->work = calloc(4 * m->nx + 1, sizeof(double));
+    inst->work = calloc(2 * m->nx + 1, sizeof(double));
     inst->vars.w = m->n_work ? calloc(m->n_work, sizeof(double)) : NULL;
     if (!inst->name || !inst->values || !inst->work || (m->n_work && !inst->vars.w)) {
         cosim_free(inst);
@@ -208,26 +208,28 @@ cosim_status cosim_exit_init(cosim_instance *inst)
 
 /* ------------------------------------------------------------ co-simulation */
 
-/* dx = f(t, x): load time and states into the model's arrays, evaluate. */
-static int eval(cosim_instance *inst, double t, const double *x, double *dx)
-{
-    size_t j, nx = MODEL.nx;
-    double *r = inst->vars.r;
-    r[0] = t;
-    for (j = 0; j < nx; j++) r[MODEL.state_vr[j]] = x[j];
-    if (MODEL.derivatives(&inst->vars)) return 1;
-    for (j = 0; j < nx; j++) dx[j] = r[MODEL.derivative_vr[j]];
-    return 0;
-}
-
+/* One RK4 substep works in place: each stage writes its state straight into the
+   model's arrays and reads the stage's derivatives from there, so no stage copies
+   the state vector twice. The floating point operations, their operands and their
+   order are those of the textbook form
+       k1 = f(ta, x0), k2 = f(ta + hs/2, x0 + hs/2 k1), k3 = f(ta + hs/2, x0 + hs/2 k2),
+       k4 = f(ta + hs, x0 + hs k3),  x = x0 + hs/6 (k1 + 2 k2 + 2 k3 + k4)
+   evaluated as ((k1 + 2 k2) + 2 k3) + k4, with 0.5 * hs and hs / 6.0 computed once
+   (the same products and quotient each stage computed), so the results are
+   bit-identical to it. The first stage needs no copy: the arrays hold x0. */
 cosim_status cosim_do_step(cosim_instance *inst, double t, double h)
 {
     const char *func = "DoStep";
-    size_t j, nx = MODEL.nx;
-    double *r = inst->vars.r;
-    double *x0 = inst->work, *xs = x0 + nx, *k = xs + nx, *acc = k + nx;
-    int32_t s, n = inst->vars.i[MODEL.n_substeps_vr - MODEL.integer_vr0];
-    double hs;
+    const cosim_model *m = inst->model;
+    const size_t nx = m->nx;
+    const unsigned *svr = m->state_vr, *dvr = m->derivative_vr;
+    int (*derivatives)(cosim_vars *) = m->derivatives;
+    cosim_vars *v = &inst->vars;
+    double *r = v->r;
+    double *x0 = inst->work, *acc = x0 + nx;
+    size_t j;
+    int32_t s, n = v->i[m->n_substeps_vr - m->integer_vr0];
+    double hs, half, sixth;
 
     if (!inst->is_cs || inst->mode != MODE_RUN) {
         cosim_log(inst, COSIM_ERROR, "%s: instance is not a co-simulation instance in step mode", func);
@@ -244,38 +246,56 @@ cosim_status cosim_do_step(cosim_instance *inst, double t, double h)
     }
     if (n < 1) {
         cosim_log(inst, COSIM_ERROR, "%s: n_substeps (vr %u) must be >= 1, got %ld",
-                  func, MODEL.n_substeps_vr, (long)n);
+                  func, m->n_substeps_vr, (long)n);
         return COSIM_ERROR;
     }
     hs = h / n;
+    half = 0.5 * hs;
+    sixth = hs / 6.0;
     for (s = 0; s < n; s++) {
-        double ta = t + s * hs;
-        for (j = 0; j < nx; j++) x0[j] = r[MODEL.state_vr[j]];
-        if (eval(inst, ta, x0, k)) goto model_failed;
-        for (j = 0; j < nx; j++) { acc[j] = k[j]; xs[j] = x0[j] + 0.5 * hs * k[j]; }
-        if (eval(inst, ta + 0.5 * hs, xs, k)) goto model_failed;
-        for (j = 0; j < nx; j++) { acc[j] += 2.0 * k[j]; xs[j] = x0[j] + 0.5 * hs * k[j]; }
-        if (eval(inst, ta + 0.5 * hs, xs, k)) goto model_failed;
-        for (j = 0; j < nx; j++) { acc[j] += 2.0 * k[j]; xs[j] = x0[j] + hs * k[j]; }
-        if (eval(inst, ta + hs, xs, k)) goto model_failed;
+        double ta = t + s * hs, tm = ta + half;
+        for (j = 0; j < nx; j++) x0[j] = r[svr[j]];
+        r[0] = ta;
+        if (derivatives(v)) goto model_failed;
         for (j = 0; j < nx; j++) {
-            double x = x0[j] + hs / 6.0 * (acc[j] + k[j]);
+            double k = r[dvr[j]];
+            acc[j] = k;
+            r[svr[j]] = x0[j] + half * k;
+        }
+        r[0] = tm;
+        if (derivatives(v)) goto model_failed;
+        for (j = 0; j < nx; j++) {
+            double k = r[dvr[j]];
+            acc[j] += 2.0 * k;
+            r[svr[j]] = x0[j] + half * k;
+        }
+        r[0] = tm;
+        if (derivatives(v)) goto model_failed;
+        for (j = 0; j < nx; j++) {
+            double k = r[dvr[j]];
+            acc[j] += 2.0 * k;
+            r[svr[j]] = x0[j] + hs * k;
+        }
+        r[0] = ta + hs;
+        if (derivatives(v)) goto model_failed;
+        for (j = 0; j < nx; j++) {
+            double x = x0[j] + sixth * (acc[j] + r[dvr[j]]);
             if (!isfinite(x)) {
                 cosim_log(inst, COSIM_ERROR, "%s: %s state (vr %u) is %g at t = %.17g s", func,
-                          MODEL.name, MODEL.state_vr[j], x, ta + hs);
+                          m->name, svr[j], x, ta + hs);
                 return COSIM_ERROR;
             }
-            r[MODEL.state_vr[j]] = x;
+            r[svr[j]] = x;
         }
         r[0] = (s == n - 1) ? t + h : ta + hs;
-        if (MODEL.after_substep && MODEL.after_substep(&inst->vars, hs, s == n - 1)) goto model_failed;
+        if (m->after_substep && m->after_substep(v, hs, s == n - 1)) goto model_failed;
     }
     inst->dirty = 1;
     if (cosim_refresh(inst, func) != COSIM_OK) return COSIM_ERROR;
     return check_finite(inst, func);
 
 model_failed:
-    cosim_log(inst, COSIM_ERROR, "%s: equations of %s failed at t = %.17g s", func, MODEL.name, r[0]);
+    cosim_log(inst, COSIM_ERROR, "%s: equations of %s failed at t = %.17g s", func, m->name, r[0]);
     return COSIM_ERROR;
 }
 

@@ -35,7 +35,7 @@ typedef struct cosim_instance {
     int dirty;                /* inputs/states changed since last refresh */
     unsigned char *values;    /* [t_prev, r, i, b] in one block: the FMU state */
     size_t values_size;       /* bytes */
-    double *work;             /* 4 * nx doubles for RK4 */
+    double *work;             /* 2 * nx doubles for RK4: x0 and the weighted sum of k */
     void *env;                /* FMI instance environment */
     void (*logger)(void);     /* FMI logger callback, cast back by the layer */
 } cosim_instance;
