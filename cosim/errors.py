@@ -36,6 +36,10 @@ class Location:
             return f"{self.file}:{self.line}:{self.column}"
         return self.file
 
+    def __deepcopy__(self, memo: dict) -> Location:
+        # Immutable: a copied document shares its locations (a sweep copies one per point).
+        return self
+
 
 def format_path(path: Sequence[str | int]) -> str:
     """Render a YAML path such as ``("blocks", "plant", "step")`` as ``blocks.plant.step``."""

@@ -41,6 +41,10 @@ class LocatedDoc:
     locations: dict = field(default_factory=dict)
     file: str = "<string>"
 
+    def __deepcopy__(self, memo: dict) -> LocatedDoc:
+        # Paths are tuples and locations are frozen: only the data needs copying.
+        return LocatedDoc(copy.deepcopy(self.data, memo), dict(self.locations), self.file)
+
     def where(self, path: Path_) -> Location:
         """Location of ``path``, or of its nearest located ancestor."""
         path = tuple(path)
@@ -138,8 +142,7 @@ def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
         if len(_PARSED) >= PARSED_KEPT:
             _PARSED.pop(next(iter(_PARSED)))
         _PARSED[key] = parsed
-    # Locations are frozen and paths are tuples: only the data needs a deep copy.
-    return LocatedDoc(copy.deepcopy(parsed.data), dict(parsed.locations), parsed.file)
+    return copy.deepcopy(parsed)
 
 
 def _parse(text: str, file: str) -> LocatedDoc:

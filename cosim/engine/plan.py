@@ -108,6 +108,8 @@ class Plan:
     def __init__(self, diagram: Diagram, stop_time: float | None = None,
                  algorithm: str | None = None):
         self.diagram = diagram
+        #: What of the diagram the plan is built on, as planned (see :meth:`renew`).
+        self.structure = structure_key(diagram)
         self.algorithm = algorithm or diagram.algorithm
         if self.algorithm not in ("gauss-seidel", "jacobi", "jacobi-plain"):
             raise DiagramError(Problem(f"unknown algorithm {self.algorithm!r}",
@@ -252,7 +254,8 @@ class Plan:
             A value a block or an event refuses. The plan is then neither of the two
             diagrams: renew it again or close it.
         """
-        if not self.blocks or structure_key(diagram) != structure_key(self.diagram):
+        structure = structure_key(diagram)
+        if not self.blocks or structure != self.structure:
             return False
         specs = diagram.blocks
         olds = self.blocks[:len(specs)]
@@ -291,6 +294,7 @@ class Plan:
                 slot = self.slots[i]
                 self._bind(slot)
                 slot.output, slot.update = new.output, new.update
+        self.structure = structure
         return True
 
     def _without_unknown_parameters(self, spec, problems: ProblemCollector):

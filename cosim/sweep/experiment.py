@@ -197,7 +197,7 @@ class _Checker:
 
 def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[str, Any],
                 timeout_s: float | None, keep_series: bool, validate: str = "all",
-                reuse: bool = True) -> tuple[list[Task], dict[str, Blob]]:
+                reuse: bool = True, first_ok=None) -> tuple[list[Task], dict[str, Blob]]:
     """Build, check and package every point.
 
     Parameters
@@ -216,6 +216,9 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
     reuse : bool
         Let each worker run a point on the plan of its previous point when their
         structure is the same (:attr:`cosim.sweep.worker.Task.reuse`).
+    first_ok : callable, optional
+        Called once, with no argument, as soon as the first point has passed every
+        check (the caller starts its cluster while the other points are checked).
 
     Returns
     -------
@@ -237,8 +240,11 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
     seen: set[str] = set()
     tasks: list[Task] = []
 
-    def blob_of(path: Path, built: Path) -> str:
+    def blob_of(path: Path, resolve=None) -> str:
+        """The sha256 of the file ``path`` names (``resolve(path)``: an FMU built from
+        its sources), read and hashed once for all points."""
         if path not in by_path:
+            built = resolve(path) if resolve is not None else path
             data = built.read_bytes()
             sha = hashlib.sha256(data).hexdigest()
             blobs.setdefault(sha, Blob(sha, built.name, data))
@@ -254,14 +260,17 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
                                    point_overrides)
                 if validate == "all" or point.index == points[0].index:
                     checker.check(Simulation.of(diagram))
+                if first_ok is not None and not problems:
+                    first_ok()
+                    first_ok = None
                 files = []
                 for spec in diagram.blocks:
                     if spec.fmu is not None:
-                        sha = blob_of(spec.fmu, resolve_fmu(spec.fmu))
+                        sha = blob_of(spec.fmu, resolve_fmu)
                         files.append((spec.path + ("fmu",), sha, blobs[sha].name))
                 for where, path in _file_parameters(diagram):
                     if path.is_file():
-                        sha = blob_of(path, path)
+                        sha = blob_of(path)
                         files.append((where, sha, blobs[sha].name))
             except Exception as exc:  # noqa: BLE001 - also an FMU unbuildable, a file unreadable
                 found = exc.problems if isinstance(exc, DiagramError) else [

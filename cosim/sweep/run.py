@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Mapping
@@ -91,6 +92,50 @@ def _connect(scheduler: str | None, workers: int | None):
     return client, None
 
 
+class _Starting:
+    """:func:`_connect` in a thread of its own, started on demand.
+
+    ``start()`` begins connecting; ``result()`` waits for ``(client, cluster)`` (and
+    connects now if nothing started it) or raises what connecting raised;
+    ``discard()`` waits and closes whatever was started.
+    """
+
+    def __init__(self, scheduler: str | None, workers: int | None):
+        self.args = (scheduler, workers)
+        self.thread: threading.Thread | None = None
+        self.outcome: tuple | None = None
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        if self.thread is None:
+            self.thread = threading.Thread(target=self._connect, daemon=True,
+                                           name="cosim-sweep-cluster")
+            self.thread.start()
+
+    def _connect(self) -> None:
+        try:
+            self.outcome = _connect(*self.args)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller by result()
+            self.error = exc
+
+    def result(self) -> tuple:
+        self.start()
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.outcome
+
+    def discard(self) -> None:
+        if self.thread is None:
+            return
+        self.thread.join()
+        if self.outcome is not None:
+            client, cluster = self.outcome
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
 def _cell(value: Any) -> Any:
     """A swept value as a table cell: scalars as they are, collections as JSON text."""
     if isinstance(value, (list, tuple, dict)):
@@ -137,7 +182,7 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
     # How many workers ran the point: more than 1 when a worker died running it.
     data["tries"] = pd.Series([o.get("tries", 1) if o else 0 for o in got], dtype="int64")
     # "renewed": the worker ran the point on its previous point's plan (FMUs reset).
-    data["plan"] = pd.Series([str(o.get("plan", "")) if o else "" for o in got], dtype=object)
+    data["plan"] = pd.Series([str(o.get("plan", "")) if o else "" for o in got])
     for key in order:
         cells = [o.get(key) if o else None for o in got]
         if key.startswith(VERDICTS):
@@ -237,11 +282,18 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     seed = seed if seed is not None else (section.get("seed") or 0)
     points = make_points(grid, ranges, random, seed)
     axes = list(grid) + list(ranges)
-    tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series, validate,
-                               reuse)
+    # The cluster starts (in a thread) once the first point has passed its checks, while
+    # the others are checked: a broken experiment starts none.
+    starting = _Starting(scheduler, workers)
+    try:
+        tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series,
+                                   validate, reuse, first_ok=starting.start)
+    except BaseException:
+        starting.discard()
+        raise
     t_checked = time.perf_counter()
     out = Path(out) if out is not None else None
-    client, cluster = _connect(scheduler, workers)
+    client, cluster = starting.result()
     try:
         n_workers = len(client.nthreads())
         t_connected = time.perf_counter()
@@ -254,7 +306,8 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     frame = results_frame(points, axes, outcomes)
     wall = time.perf_counter() - t0
     # Where the sweep's time went [s]: reading and checking every point on the client,
-    # starting (or joining) the cluster, running the points, and closing it.
+    # waiting for the cluster after that (it starts during the checks), running the
+    # points, and closing the cluster.
     phases = {"check_s": t_checked - t0, "cluster_s": t_connected - t_checked,
               "run_s": t_ran - t_connected, "close_s": wall - (t_ran - t0)}
     frame.attrs = {"experiment": str(exp.path), "interrupted": interrupted,

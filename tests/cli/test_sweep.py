@@ -181,8 +181,11 @@ def test_the_same_sweep_on_a_scheduler_and_worker_processes_gives_identical_rows
         frame = run_sweep(OSCILLATOR, GRID, scheduler=str(scheduler_file), overrides=SHORT,
                           progress=False)
         local = local_sweep[0]
-        pd.testing.assert_frame_equal(frame.drop(columns="wall_time_s"),
-                                      local.drop(columns="wall_time_s"))
+        # Times, and which points a worker ran on its previous plan, depend on the
+        # scheduling; the results do not.
+        scheduling = ["wall_time_s", "plan"]
+        pd.testing.assert_frame_equal(frame.drop(columns=scheduling),
+                                      local.drop(columns=scheduling))
         # The FMU travels as bytes: build the tasks, delete the diagram and its FMU, run.
         exp_dir = tmp_path / "exp"
         exp_dir.mkdir()
