@@ -254,30 +254,21 @@ cosim_status cosim_do_step(cosim_instance *inst, double t, double h)
     sixth = hs / 6.0;
     for (s = 0; s < n; s++) {
         double ta = t + s * hs, tm = ta + half;
+        /* Stages 2 to 4: where each is evaluated, from the slope of the one before. */
+        const double reach[3] = {half, half, hs}, at[3] = {tm, tm, ta + hs};
+        int stage;
         for (j = 0; j < nx; j++) x0[j] = r[svr[j]];
         r[0] = ta;
         if (derivatives(v)) goto model_failed;
-        for (j = 0; j < nx; j++) {
-            double k = r[dvr[j]];
-            acc[j] = k;
-            r[svr[j]] = x0[j] + half * k;
+        for (stage = 0; stage < 3; stage++) {
+            for (j = 0; j < nx; j++) {
+                double k = r[dvr[j]];
+                acc[j] = stage ? acc[j] + 2.0 * k : k;
+                r[svr[j]] = x0[j] + reach[stage] * k;
+            }
+            r[0] = at[stage];
+            if (derivatives(v)) goto model_failed;
         }
-        r[0] = tm;
-        if (derivatives(v)) goto model_failed;
-        for (j = 0; j < nx; j++) {
-            double k = r[dvr[j]];
-            acc[j] += 2.0 * k;
-            r[svr[j]] = x0[j] + half * k;
-        }
-        r[0] = tm;
-        if (derivatives(v)) goto model_failed;
-        for (j = 0; j < nx; j++) {
-            double k = r[dvr[j]];
-            acc[j] += 2.0 * k;
-            r[svr[j]] = x0[j] + hs * k;
-        }
-        r[0] = ta + hs;
-        if (derivatives(v)) goto model_failed;
         for (j = 0; j < nx; j++) {
             double x = x0[j] + sixth * (acc[j] + r[dvr[j]]);
             if (!isfinite(x)) {
