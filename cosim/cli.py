@@ -254,9 +254,11 @@ TABLE_ROWS = 40
 def points_table(frame) -> str:
     """The sweep's points as a text table: the swept values, status, passivity verdicts
     and margins (status cut to its first words; the rest is in sweep.parquet)."""
+    from cosim.sweep.headline import block_figures
     from cosim.sweep.run import FIXED
-    axes = [c for c in frame.columns[1:] if c not in FIXED
-            and ":" not in c and c not in ("qE_max_deg", "locked_empty_s", "shape_empty_s")]
+    figures = block_figures()   # what block types (a plugin's) add to a row
+    axes = [c for c in frame.columns[1:] if c not in FIXED and ":" not in c
+            and c not in figures]
     shown = ["point", *axes, "status"] + [c for c in frame.columns
                                           if c.startswith(("passed:", "margin_J:"))][:4]
     table = frame[shown].head(TABLE_ROWS).copy()
