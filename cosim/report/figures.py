@@ -27,12 +27,22 @@ STYLE = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11,
          "figure.titlesize": 13, "axes.grid": True, "grid.alpha": 0.35}
 
 
+#: Margins of a figure without a layout engine [inch]: room for tick labels, axis
+#: labels, an axes title and a figure title.
+MARGINS_IN = {"left": 0.95, "right": 0.3, "bottom": 0.65, "top": 0.8}
+#: Space between stacked axes, as a fraction of their mean height.
+HSPACE = 0.3
+
+
 @contextmanager
-def report_figure(**kwargs):
+def report_figure(layout: str | None = None, **kwargs):
     """A figure outside pyplot (no global state, nothing to close), in the report's style.
 
     ``kwargs`` go to :class:`matplotlib.figure.Figure` (``figsize`` [inch], ...).
-    The Agg canvas renders it, whatever backend the session uses.
+    The Agg canvas renders it, whatever backend the session uses. The axes sit
+    within fixed margins (:data:`MARGINS_IN`): matplotlib's layout engines search
+    for the tightest layout at every draw, which took a third of a report's time;
+    ``layout="constrained"`` asks for one (a colorbar, a legend outside the axes).
     """
     # matplotlib is imported when a figure is drawn, not with the package: a
     # text report, an audit or a sweep's worker never pays for it.
@@ -41,12 +51,47 @@ def report_figure(**kwargs):
     from matplotlib.figure import Figure
 
     with matplotlib.rc_context(STYLE):
-        fig = Figure(dpi=DPI, layout="constrained", **kwargs)
+        fig = Figure(dpi=DPI, layout=layout, **kwargs)
+        if layout is None:
+            width, height = fig.get_size_inches()
+            m = MARGINS_IN
+            fig.subplots_adjust(left=m["left"] / width, right=1.0 - m["right"] / width,
+                                bottom=m["bottom"] / height, top=1.0 - m["top"] / height,
+                                hspace=HSPACE)
         FigureCanvasAgg(fig)
         try:
             yield fig
         finally:
             fig.clear()
+
+
+#: Where :func:`legend` may put a legend, each with the share of the axes it covers
+#: (x from, x to, y from, y to, in axes coordinates).
+LEGEND_PLACES = {"upper right": (0.6, 1.0, 0.65, 1.0), "upper left": (0.0, 0.4, 0.65, 1.0),
+                 "lower right": (0.6, 1.0, 0.0, 0.35), "lower left": (0.0, 0.4, 0.0, 0.35)}
+#: Points per line that :func:`legend` looks at.
+LEGEND_SAMPLES = 400
+
+
+def legend(ax, **kwargs):
+    """``ax.legend`` in the corner that the fewest plotted points fall in.
+
+    matplotlib's ``loc="best"`` tests every vertex of every line against every
+    candidate box, which took a sixth of a report's time with 24 000-point lines;
+    this looks at :data:`LEGEND_SAMPLES` points of each line (their data limits
+    as drawn, after autoscaling).
+    """
+    ax.autoscale_view()
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    counts = dict.fromkeys(LEGEND_PLACES, 0)
+    for line in ax.get_lines():
+        x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+        step = max(1, x.size // LEGEND_SAMPLES)
+        u, v = (x[::step] - x0) / (x1 - x0 or 1.0), (y[::step] - y0) / (y1 - y0 or 1.0)
+        for place, (ua, ub, va, vb) in LEGEND_PLACES.items():
+            counts[place] += int(np.count_nonzero((u >= ua) & (u <= ub) & (v >= va) & (v <= vb)))
+    quiet = min(LEGEND_PLACES, key=lambda place: counts[place])   # ties: the first listed
+    return ax.legend(loc=quiet, **kwargs)
 
 
 def png_base64(fig) -> str:
@@ -71,7 +116,7 @@ def ports_figure(series: dict, audit: dict, run: dict) -> str:
         if p not in colour:
             colour[p] = f"C{pairs % 10}"
             pairs += 1
-    with report_figure(figsize=(11, 5)) as fig:
+    with report_figure(figsize=(11, 5), layout="constrained") as fig:   # legend outside
         ax = fig.add_subplot()
         for name in ordered:
             if f"port:{name}" in series:
@@ -140,7 +185,7 @@ def group_figure(name: str, group: dict, series: dict, base_step: float) -> str:
                                label=None if shaded else "violation: S < -initial storage")
                     shaded = True
             ax.set_ylabel("energy [J]")
-            ax.legend(loc="best")
+            legend(ax)
         axes[0].set_title(f"Group '{name}': supply vs -initial storage ({'; '.join(verdicts)})"
                           + (f"\nweights: {weights}" if weights else ""))
         axes[1].set_title(f"zoom on S(t): min {fmt(float(np.min(supply)))} J, "

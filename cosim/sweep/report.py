@@ -102,7 +102,7 @@ def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
          else np.array([levels.index(v) for v in frame[axis]], float))
     y = frame[metric].to_numpy(float)
     bad_check = _failed_check(frame, metric)
-    with report_figure(figsize=(5.6, 3.8)) as fig:
+    with report_figure(figsize=(5.6, 3.8), layout="constrained") as fig:
         ax = fig.add_subplot()
         order = np.argsort(x[ok], kind="stable")
         xs, ys = x[ok][order], y[ok][order]
@@ -152,7 +152,7 @@ def _fig_heatmap(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
     # deferred with matplotlib itself (see cosim.report.figures.report_figure)
     import matplotlib
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="#d9d9d9")
-    with report_figure(figsize=(5.6, 4.0)) as fig:
+    with report_figure(figsize=(5.6, 4.0), layout="constrained") as fig:
         ax = fig.add_subplot()
         image = ax.imshow(np.ma.masked_invalid(value), origin="lower", aspect="auto", cmap=cmap)
         finite = value[np.isfinite(value)]
@@ -225,7 +225,7 @@ def _fig_scatter(frame: pd.DataFrame, axes: list[str], metric: str) -> str:
     ok = (frame["status"] == "ok").to_numpy()
     v = frame[metric].to_numpy(float)
     bad_check = _failed_check(frame, metric)
-    with report_figure(figsize=(5.6, 4.0)) as fig:
+    with report_figure(figsize=(5.6, 4.0), layout="constrained") as fig:
         ax = fig.add_subplot()
         shown = ok & np.isfinite(v)
         points = ax.scatter(x[shown], y[shown], c=v[shown], cmap="viridis", s=36,

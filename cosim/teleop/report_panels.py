@@ -18,7 +18,7 @@ import numpy as np
 
 from cosim.energy.spec import PortAccount
 from cosim.report import ReportInputs, fmt
-from cosim.report.figures import png_base64, report_figure
+from cosim.report.figures import legend, png_base64, report_figure
 
 #: Degrees per radian.
 DEG = 180.0 / math.pi
@@ -96,7 +96,7 @@ def joint_angles_panel(t, df, master: str, slave: str) -> str:
             ax.plot(t, df[f"{slave}.q[{i}]"] * DEG, lw=1.4, ls="--",
                     label=f"slave {slave}.q[{i}]")
             ax.set_ylabel(f"joint {i + 1} angle [deg]")
-            ax.legend(loc="best")
+            legend(ax)
         axes[-1].set_xlabel("time [s]")
         fig.suptitle("Joint angles, master vs slave (Fig. 5/7 style)")
         return png_base64(fig)
@@ -111,7 +111,7 @@ def coordination_error_panel(t, df, controller: str) -> str:
                     label=f"qE[{i}] (joint {i + 1})")
         ax.set(title=f"Coordination error qE (7), {controller}", xlabel="time [s]",
                ylabel="coordination error [deg]")
-        ax.legend(loc="best")
+        legend(ax)
         return png_base64(fig)
 
 
@@ -140,7 +140,7 @@ def tip_forces_panel(t, f1, f2, ours: dict, rho: float | None, source: str | Non
                       f"prediction = {fmt(predicted)}"
                       + (f", rho = {fmt(rho)}" if rho is not None else "")),
                xlabel="time [s]", ylabel="force [N]")
-        ax.legend(loc="best")
+        legend(ax)
         return png_base64(fig)
 
 
@@ -160,7 +160,7 @@ def flywheels_panel(t, df, controller: str) -> str:
         twin.set_ylim(min(lo, 0.0) - 0.1, max(hi, 1.0) + 0.1)
         handles = ax.get_legend_handles_labels()
         more = twin.get_legend_handles_labels()
-        ax.legend(handles[0] + more[0], handles[1] + more[1], loc="best")
+        legend(ax, handles=handles[0] + more[0], labels=handles[1] + more[1])
         return png_base64(fig)
 
 
@@ -183,7 +183,7 @@ def energy_inflow_panel(t, df, controller: str, series: dict, roles: dict,
                     label=f"environment side, into {roles['slave_tip']}")
             ax.plot(series["time"], w * e_h + e_e, lw=1.2, color="black", ls="--",
                     label="sum")
-            ax.legend(loc="best")
+            legend(ax)
         ax.set(title="Energy inflow into the teleoperator"
                      + (f" (rho = {fmt(rho)}, {source})" if rho is not None
                         else " (human side unscaled: rho unknown)"),
@@ -201,7 +201,7 @@ def energy_inflow_panel(t, df, controller: str, series: dict, roles: dict,
             ax.set_title("Controller: summed supply vs storage spent (S <= kappa_c(0) - "
                          f"kappa_c);\nmax of S + kappa_c - kappa_c(0) at its samples "
                          f"(every {period} recorded) = {fmt(gap)} J")
-            ax.legend(loc="best")
+            legend(ax)
         ax.set(xlabel="time [s]", ylabel="energy [J]")
         return png_base64(fig)
 

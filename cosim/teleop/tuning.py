@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.teleop import kinematics
-from cosim.teleop.decomposition import decompose, split_forces
+from cosim.teleop.decomposition import decompose, decompose_entries, split_forces
+from cosim.teleop.linalg2 import tmatvec
 
 
 def _inertia(q, model) -> np.ndarray:
@@ -82,18 +83,32 @@ def shape_force(df, rho: float, master_model, slave_model,
     """|F_E| [N m] at every recorded sample: the shape-system part (19) of the measured
     tip forces the controller used (its inputs ``f_master``, ``f_slave`` in the joint
     space of its own models). The potential fields are off in the contact experiments,
-    so T_PE = 0 and this is the |F_E + T_PE| that D_max must bound (40)."""
+    so T_PE = 0 and this is the |F_E + T_PE| that D_max must bound (40).
+
+    Computed with the controller's own kernels (the same J^T f and the same phi it
+    computes), once per distinct input: the controller samples its inputs, so they
+    repeat between its samples, and so does F_E.
+    """
     def cols(name):
         return np.column_stack([np.asarray(df[f"{controller}.{name}[{i}]"], dtype=float)
                                 for i in range(2)])
     q1, q2, f1, f2 = cols("q_master"), cols("q_slave"), cols("f_master"), cols("f_slave")
-    out = np.empty(len(q1))
-    zero = np.zeros((2, 2))
-    for k in range(len(q1)):
-        M1, M2 = _inertia(q1[k], master_model), _inertia(q2[k], slave_model)
-        phi = decompose(rho, M1, M2, zero, zero, np.zeros(2), np.zeros(2)).phi
-        F1 = kinematics.jacobian(q1[k], *master_model[3:5]).T @ f1[k]
-        F2 = kinematics.jacobian(q2[k], *slave_model[3:5]).T @ f2[k]
-        _, F_E = split_forces(rho, tuple(phi.ravel()), tuple(F1), tuple(F2))
-        out[k] = float(np.hypot(*F_E))
-    return out
+    inputs = np.hstack([q1, q2, f1, f2])
+    new = np.ones(len(inputs), dtype=bool)
+    new[1:] = np.any(inputs[1:] != inputs[:-1], axis=1)   # NaN != NaN: computed again
+    rows = np.flatnonzero(new)
+    a1, b1, d1, l11, l21 = (float(v) for v in master_model[:5])
+    a2, b2, d2, l12, l22 = (float(v) for v in slave_model[:5])
+    rho = float(rho)
+    zero4, zero2 = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0)
+    F_E = np.empty((rows.size, 2))
+    for j, k in enumerate(rows):
+        M1 = kinematics.inertia_entries(q1[k, 1], a1, b1, d1)
+        M2 = kinematics.inertia_entries(q2[k, 1], a2, b2, d2)
+        phi = decompose_entries(rho, M1, M2, zero4, zero4, zero2, zero2)[0]
+        F1 = tmatvec(kinematics.jacobian_entries(q1[k, 0], q1[k, 1], l11, l21),
+                     (f1[k, 0], f1[k, 1]))
+        F2 = tmatvec(kinematics.jacobian_entries(q2[k, 0], q2[k, 1], l12, l22),
+                     (f2[k, 0], f2[k, 1]))
+        F_E[j] = split_forces(rho, phi, F1, F2)[1]
+    return np.hypot(F_E[:, 0], F_E[:, 1])[np.cumsum(new) - 1]
