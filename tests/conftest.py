@@ -20,11 +20,29 @@ ROOT = Path(__file__).resolve().parents[1]
 set_hypothesis_home_dir(str(scratch.folder("hypothesis")))
 
 
+def _session_cache(tmp_path_factory) -> Path:
+    """One cache folder for the whole test session, shared by all pytest-xdist workers.
+
+    Under xdist each worker's base temp is ``pytest-N/popen-gwK``; their common
+    parent ``pytest-N`` belongs to this session alone. Built FMUs (locked,
+    atomic) and generated loops (atomic) are written so that parallel processes
+    can share them, so each FMU is built and each loop structure compiled once
+    per session instead of once per worker: the compiled loops alone are a few
+    seconds each and dominate the suite.
+    """
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    path = base / "cosim-cache"
+    path.mkdir(exist_ok=True)
+    return path
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _private_fmu_cache(tmp_path_factory):
-    """Build FMUs into a session cache so tests never touch ~/.cache."""
+    """Build FMUs and compile loops into a session cache so tests never touch ~/.cache."""
     old = os.environ.get("COSIM_CACHE_DIR")
-    os.environ["COSIM_CACHE_DIR"] = str(tmp_path_factory.mktemp("fmu-cache"))
+    os.environ["COSIM_CACHE_DIR"] = str(_session_cache(tmp_path_factory))
     yield
     if old is None:
         os.environ.pop("COSIM_CACHE_DIR", None)

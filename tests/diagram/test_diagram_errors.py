@@ -26,16 +26,8 @@ REPO = Path(__file__).resolve().parents[2]
 MSD = REPO / "fmus" / "msd"  # source FMU: F (input, N); x [m], v [m/s], a, E_stored ... outputs
 
 
+# FMUs are built into the session's cache (tests/conftest.py), never into ~/.cache.
 # --------------------------------------------------------------------------- fixtures
-
-@pytest.fixture(scope="module", autouse=True)
-def fmu_cache(tmp_path_factory):
-    """Build the msd source FMU into a private cache, never into ~/.cache."""
-    with pytest.MonkeyPatch.context() as mp:
-        path = tmp_path_factory.mktemp("diagram-errors-fmu-cache")
-        mp.setenv("COSIM_CACHE_DIR", str(path))
-        yield path
-
 
 class Flywheel(Block):
     """A rotational impedance (torque out, speed in), to bond against a linear port."""

@@ -86,7 +86,10 @@ def test_a_guid_from_another_build_is_located_with_its_cause(msd_path, tmp_path)
     assert "does not match" in text and "different builds" in text
 
 
-def test_a_good_binary_is_tried_once_then_remembered(msd_path):
+def test_a_good_binary_is_tried_once_then_remembered(msd_path, tmp_path, monkeypatch):
+    # A cache of its own: the session cache is shared by the xdist workers, and another
+    # worker may remember a binary of its own between the two validations.
+    monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path / "cache"))
     cache = Path(os.environ["COSIM_CACHE_DIR"]) / "loadable"
     cosim.load(msd_path.parent.parent / "diagrams" / "examples" / "msd.yaml").validate()
     known = set(cache.iterdir())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import shutil
 from pathlib import Path
 
@@ -23,16 +24,11 @@ M, K, C, X0 = 1.0, 100.0, 0.5, 0.1
 OUTPUTS = ["x", "v", "a", "E_stored", "E_dissipated", "E_port", "n_steps", "moving"]
 
 
-@pytest.fixture(scope="module")
-def module_cache(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("fmu-cache")
-
-
 @pytest.fixture(autouse=True)
-def cache(module_cache, monkeypatch) -> Path:
-    """Build into a temporary cache shared by this module, never into ~/.cache."""
-    monkeypatch.setenv("COSIM_CACHE_DIR", str(module_cache))
-    return module_cache
+def cache() -> Path:
+    """The session's cache (tests/conftest.py), never ~/.cache: the FMUs are built once
+    for the whole session, not again for this module."""
+    return Path(os.environ["COSIM_CACHE_DIR"])
 
 
 @pytest.fixture
