@@ -29,7 +29,20 @@ def _session_cache(tmp_path_factory) -> Path:
     can share them, so each FMU is built and each loop structure compiled once
     per session instead of once per worker: the compiled loops alone are a few
     seconds each and dominate the suite.
+
+    ``COSIM_TEST_CACHE_DIR=/some/folder`` (outside the checkout) keeps that cache
+    from one session to the next instead: every key of it (FMU sources and
+    compiler, loop source and the whole cosim package, versions) changes when
+    what it caches would, and the tests of a cold cache make private ones. The
+    default stays a cold cache per session, as a fresh clone in CI has.
     """
+    kept = os.environ.get("COSIM_TEST_CACHE_DIR")
+    if kept:  # opt-in: a cache that outlives the session
+        path = Path(kept).expanduser().resolve()
+        if path.is_relative_to(ROOT):
+            raise pytest.UsageError(f"COSIM_TEST_CACHE_DIR={kept} is inside the checkout")
+        path.mkdir(parents=True, exist_ok=True)
+        return path
     base = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         base = base.parent

@@ -291,6 +291,7 @@ def test_spring_damper_impedance_bond_creates_little_energy_under_gauss_seidel()
     assert abs(residual) < 1e-2 * e0
 
 
+@pytest.mark.slow  # two fresh processes, one imports python-control: 3.1-3.4 s
 def test_a_known_filter_needs_no_python_control_and_keeps_its_bits(tmp_path):
     """The discretisation is cached by what it depends on: a second process gets the same
     float64 matrices without importing python-control (a second of every run)."""

@@ -25,6 +25,7 @@ def test_version_and_python_dash_m():
         assert out.stdout.startswith("cosim 0.") and "numba" in out.stdout
 
 
+@pytest.mark.slow  # two processes, a cold FMU build: 5-6 s
 def test_a_first_fmu_build_says_so_and_quiet_is_quiet(tmp_path):
     env = dict(os.environ, COSIM_CACHE_DIR=str(tmp_path / "cache"))
     msd = ROOT / "diagrams" / "examples" / "msd.yaml"
