@@ -6,15 +6,42 @@ Hypothesis keeps its example database and caches in a temporary folder, not in
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 from hypothesis.configuration import set_hypothesis_home_dir
 
-from cosim import scratch
-
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _numba_cache() -> None:
+    """numba's cache of the session, chosen before cosim (and with it numba) is imported.
+
+    numba reads its cache folder once, when it is imported, so the session fixture
+    below would come too late and the tests would fill ``~/.cache/cosim/numba``
+    with every session's loops. The process that starts the session (the xdist
+    controller, or pytest alone) makes the folder and removes it at exit; xdist
+    workers inherit it through the environment, so they share it.
+    ``COSIM_TEST_CACHE_DIR`` keeps it across sessions (see :func:`_session_cache`).
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    kept = os.environ.get("COSIM_TEST_CACHE_DIR")
+    if kept:
+        os.environ["NUMBA_CACHE_DIR"] = str(Path(kept).expanduser().resolve() / "numba")
+        return
+    folder = tempfile.mkdtemp(prefix="cosim-test-numba-")
+    os.environ["NUMBA_CACHE_DIR"] = folder
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+
+
+_numba_cache()
+
+from cosim import scratch  # noqa: E402 - after numba's cache folder is chosen
 
 # A folder of this process, removed at exit (and by a later run if this one is killed).
 set_hypothesis_home_dir(str(scratch.folder("hypothesis")))
