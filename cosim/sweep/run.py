@@ -64,10 +64,15 @@ def _connect(scheduler: str | None, workers: int | None):
     if scheduler is None:
         import dask
         # One point per worker at a time, none queued behind it: a worker's death then
-        # counts against the point it was running only.
+        # counts against the point it was running only. Dask makes its workers return
+        # freed memory to the system at once (MALLOC_TRIM_THRESHOLD_=65536), which also
+        # fixes glibc's mmap threshold at 128 KiB: every array of a run's length was
+        # mapped and faulted in anew, and a point's audit took 1.6x as long.
         with dask.config.set({"distributed.scheduler.allowed-failures":
                               RETRIES_AFTER_A_DEATH,
-                              "distributed.scheduler.worker-saturation": 1.0}):
+                              "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_":
+                              None}):
             cluster = distributed.LocalCluster(
                 n_workers=workers or 2, threads_per_worker=1, processes=True,
                 dashboard_address=None, silence_logs=logging.ERROR,
