@@ -102,7 +102,7 @@ def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
          else np.array([levels.index(v) for v in frame[axis]], float))
     y = frame[metric].to_numpy(float)
     bad_check = _failed_check(frame, metric)
-    with report_figure(figsize=(5.6, 3.8), layout="constrained") as fig:
+    with report_figure(figsize=(5.6, 3.8)) as fig:
         ax = fig.add_subplot()
         order = np.argsort(x[ok], kind="stable")
         xs, ys = x[ok][order], y[ok][order]
