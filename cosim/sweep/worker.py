@@ -9,6 +9,12 @@ naming the same content reuses it), points the document at it, rebuilds the
 wall time and the audit's headline figures. It never raises: an FMU error, a
 NaN, a timeout or any Python exception becomes the row's ``status``.
 
+**Plans kept.** Each worker thread keeps the plan of the point it ran last
+(:data:`_KEPT`); a point of the same structure renews it
+(:meth:`cosim.pipeline.Prepared.renew`: FMU instances reset, not loaded again,
+the compiled loop kept) and gives the bits a new plan gives. A run that did not
+end ok drops its plan, and ``Task.reuse`` False plans every point anew.
+
 **Timeout and Ctrl-C.** Dask runs a task in a worker *thread*, where
 ``SIGALRM`` cannot reach, and the loop cannot be edited to poll a deadline.
 Each run is therefore guarded by a watcher thread that raises an exception in
