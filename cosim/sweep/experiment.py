@@ -197,7 +197,7 @@ class _Checker:
 
 def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[str, Any],
                 timeout_s: float | None, keep_series: bool, validate: str = "all",
-                reuse: bool = True, first_ok=None) -> tuple[list[Task], dict[str, Blob]]:
+                reuse: bool = True) -> tuple[list[Task], dict[str, Blob]]:
     """Build, check and package every point.
 
     Parameters
@@ -216,9 +216,6 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
     reuse : bool
         Let each worker run a point on the plan of its previous point when their
         structure is the same (:attr:`cosim.sweep.worker.Task.reuse`).
-    first_ok : callable, optional
-        Called once, with no argument, as soon as the first point has passed every
-        check (the caller starts its cluster while the other points are checked).
 
     Returns
     -------
@@ -260,9 +257,6 @@ def build_tasks(experiment: Experiment, points: list[Point], overrides: Mapping[
                                    point_overrides)
                 if validate == "all" or point.index == points[0].index:
                     checker.check(Simulation.of(diagram))
-                if first_ok is not None and not problems:
-                    first_ok()
-                    first_ok = None
                 files = []
                 for spec in diagram.blocks:
                     if spec.fmu is not None:

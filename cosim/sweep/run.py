@@ -15,7 +15,6 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 import uuid
 from collections.abc import Mapping
@@ -95,50 +94,6 @@ def _connect(scheduler: str | None, workers: int | None):
         raise SweepError(f"no worker joined the scheduler {scheduler} within "
                          f"{WORKER_WAIT_S:g} s ({type(exc).__name__}: {exc})",) from None
     return client, None
-
-
-class _Starting:
-    """:func:`_connect` in a thread of its own, started on demand.
-
-    ``start()`` begins connecting; ``result()`` waits for ``(client, cluster)`` (and
-    connects now if nothing started it) or raises what connecting raised;
-    ``discard()`` waits and closes whatever was started.
-    """
-
-    def __init__(self, scheduler: str | None, workers: int | None):
-        self.args = (scheduler, workers)
-        self.thread: threading.Thread | None = None
-        self.outcome: tuple | None = None
-        self.error: BaseException | None = None
-
-    def start(self) -> None:
-        if self.thread is None:
-            self.thread = threading.Thread(target=self._connect, daemon=True,
-                                           name="cosim-sweep-cluster")
-            self.thread.start()
-
-    def _connect(self) -> None:
-        try:
-            self.outcome = _connect(*self.args)
-        except BaseException as exc:  # noqa: BLE001 - handed to the caller by result()
-            self.error = exc
-
-    def result(self) -> tuple:
-        self.start()
-        self.thread.join()
-        if self.error is not None:
-            raise self.error
-        return self.outcome
-
-    def discard(self) -> None:
-        if self.thread is None:
-            return
-        self.thread.join()
-        if self.outcome is not None:
-            client, cluster = self.outcome
-            client.close()
-            if cluster is not None:
-                cluster.close()
 
 
 def _cell(value: Any) -> Any:
@@ -287,18 +242,14 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     seed = seed if seed is not None else (section.get("seed") or 0)
     points = make_points(grid, ranges, random, seed)
     axes = list(grid) + list(ranges)
-    # The cluster starts (in a thread) once the first point has passed its checks, while
-    # the others are checked: a broken experiment starts none.
-    starting = _Starting(scheduler, workers)
-    try:
-        tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series,
-                                   validate, reuse, first_ok=starting.start)
-    except BaseException:
-        starting.discard()
-        raise
+    # The cluster starts once every point has passed its checks, not meanwhile: fmpy
+    # changes the working directory while it loads an FMU's library, and a worker
+    # process spawned then would start in that (temporary) folder.
+    tasks, blobs = build_tasks(exp, points, overrides or {}, timeout_s, keep_series,
+                               validate, reuse)
     t_checked = time.perf_counter()
     out = Path(out) if out is not None else None
-    client, cluster = starting.result()
+    client, cluster = _connect(scheduler, workers)
     try:
         n_workers = len(client.nthreads())
         t_connected = time.perf_counter()
@@ -311,8 +262,7 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     frame = results_frame(points, axes, outcomes)
     wall = time.perf_counter() - t0
     # Where the sweep's time went [s]: reading and checking every point on the client,
-    # waiting for the cluster after that (it starts during the checks), running the
-    # points, and closing the cluster.
+    # starting (or joining) the cluster, running the points, and closing it.
     phases = {"check_s": t_checked - t0, "cluster_s": t_connected - t_checked,
               "run_s": t_ran - t_connected, "close_s": wall - (t_ran - t0)}
     frame.attrs = {"experiment": str(exp.path), "interrupted": interrupted,

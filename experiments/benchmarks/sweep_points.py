@@ -93,11 +93,16 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     print(describe())
-    own = own_time()
     print(f"{EXPERIMENT.name}, {args.points} points of {AXIS} on {args.workers} workers")
-    print(f"  a point's own run + audit (in this process, median of 10): {own * 1e3:.1f} ms")
     for reuse in (True, False):
+        # The machine's speed drifts: the point's own time is measured just before
+        # and just after each sweep, and the sweep compared with their mean.
+        before = own_time()
         r = sweep_once(args.points, args.workers, reuse)
+        after = own_time()
+        own = 0.5 * (before + after)
+        print(f"  a point's own run + audit (in this process, median of 10): "
+              f"{before * 1e3:.1f} ms before, {after * 1e3:.1f} ms after")
         p = r["phases"]
         label = "plans renewed " if reuse else "planned anew  "
         print(f"  run_sweep, {label}: {r['wall']:.2f} s, {args.points / r['wall']:.1f} points/s"

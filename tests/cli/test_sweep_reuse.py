@@ -56,16 +56,9 @@ def test_renewed_points_give_the_rows_and_series_of_fresh_points(tmp_path: Path)
 
 def test_a_bad_value_among_good_points_is_found_on_the_client(monkeypatch):
     """The client checks point after point on one renewed plan: a value refused by the
-    block is still reported, located and naming its point, before any point runs. The
-    cluster starting meanwhile (after the first good point) is closed again."""
-    closed, ran = [], []
-
-    class Client:
-        def close(self):
-            closed.append(True)
-
-    monkeypatch.setattr(sweep_run, "_connect", lambda *a: (Client(), None))
-    monkeypatch.setattr(sweep_run, "run_tasks", lambda *a, **k: ran.append(a))
+    block is still reported, located and naming its point, before any cluster starts."""
+    started = []
+    monkeypatch.setattr(sweep_run, "_connect", lambda *a: started.append(a))
     grid = {"blocks.coupling.parameters.k": [300.0, "stiff", 500.0, [1.0, 2.0]]}
     with pytest.raises(DiagramError) as info:
         run_sweep(OSCILLATOR, grid, overrides=SHORT)
@@ -74,4 +67,4 @@ def test_a_bad_value_among_good_points_is_found_on_the_client(monkeypatch):
     assert "sweep point 1" in text and "sweep point 3" in text and "sweep point 2" not in text
     assert all(p.path[:4] == ("blocks", "coupling", "parameters", "k")
                for p in info.value.problems), text
-    assert not ran and closed == [True]
+    assert not started
