@@ -89,8 +89,9 @@ class Block:
         Name of the output carrying the energy the block's internal sources put in
         [J] (a road under a tyre, a battery), which its balance adds to what entered
         through its ports.
-    passive_one_port : bool
-        Whether stored + dissipated energy is the energy in through the one power port.
+    passive_one_port : bool or None
+        Whether stored + dissipated energy is the energy in through the one power port;
+        None (the default) decides by the declarations (:func:`is_passive_one_port`).
     """
 
     type_name: ClassVar[str] = ""
@@ -104,8 +105,10 @@ class Block:
     #: A passive one-port: no internal source, one power port, and the declared stored
     #: plus dissipated energy is exactly what entered through that port. The audit then
     #: takes the block's own view of its port (storage change + dissipation) for the
-    #: bond, instead of the sampled meter (see cosim.energy.audit).
-    passive_one_port: ClassVar[bool] = False
+    #: bond, instead of the sampled meter (see cosim.energy.audit). None: what the
+    #: declarations say (:func:`is_passive_one_port`); False for a one-port with an
+    #: undeclared internal source.
+    passive_one_port: ClassVar[bool | None] = None
     #: The step [s] the block takes when the diagram gives none (None: the base step).
     default_step: ClassVar[float | None] = None
     #: A discrete-time block (a filter's difference equation, a delay line, a sampled
@@ -321,3 +324,50 @@ def _number(spec: Parameter, value: Any) -> Any:
         raise BlockConfigError(f"parameter '{spec.name}' must be a number or a list of "
                                f"numbers of one shape, got {value!r}", spec.name) from None
     return value
+
+
+def is_passive_one_port(block: Block) -> bool:
+    """Whether the audit may take ``block``'s storage change plus dissipation as the
+    energy that entered through its one power port.
+
+    An explicit ``passive_one_port`` decides. Otherwise the declarations do: a block
+    with exactly one power port that declares both its stored and its dissipated
+    energy and no supplied energy has said where all its energy goes, so it is a
+    passive one-port (the wall FMU, which declares ``{stored, dissipated}``, gets the
+    native wall's view and verdict). A block that declares its storage alone may
+    have losses or inputs that do work it does not account for, and one that
+    declares its source (``supplied_energy``) is not passive: both keep the sampled
+    meter unless they say ``passive_one_port`` (a lossless mass does). A one-port
+    with an undeclared internal source (an active human whose intent moves a
+    spring) sets ``passive_one_port = False``.
+    """
+    declared = getattr(block, "passive_one_port", None)
+    if declared is not None:
+        return bool(declared)
+    return (len(block.ports) == 1 and bool(block.stored_energy)
+            and bool(block.dissipated_energy)
+            and not getattr(block, "supplied_energy", None))
+
+
+#: The block's own view of the energy into a port (see :func:`own_view`), from the most
+#: to the least evidence.
+VIEWS = ("exact", "balance", "held", "meter")
+
+
+def own_view(block: Block, port: PowerPort) -> str:
+    """Where ``block``'s own account of the energy into ``port`` comes from.
+
+    ``exact``: the block integrates the port power itself (the port's ``energy``
+    output); ``balance``: a passive one-port's storage change plus dissipation;
+    ``held``: a discrete-time block, whose input and output are both held over each
+    step, so the sampled power is its own account exactly (a controller's ledger);
+    ``meter``: none of these, only the sampled meter, which is blind to what the
+    coupling creates on this side (see cosim.energy.audit).
+    """
+    if port.exact_energy is not None:
+        return "exact"
+    if is_passive_one_port(block) and block.stored_energy:
+        return "balance"
+    if block.discrete_time:
+        return "held"
+    return "meter"

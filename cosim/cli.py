@@ -25,6 +25,7 @@ from cosim.info import describe
 from cosim.notices import show_on_stderr
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
+from cosim.report.content import checks_line
 from cosim.run_folder import RunFolder, default_target
 
 
@@ -106,8 +107,7 @@ def cmd_run(args) -> int:
                                            result.run_info(), not args.no_report,
                                            show=not args.quiet)
                 passed = _verdict(report, args.strict)
-                line += (f"; passivity {'passed' if report['summary']['passed'] else 'FAILED'}"
-                         f", {len(report['summary']['warnings'])} warning(s)")
+                line += f"; {checks_line(report['summary'])}"
             out = folder.commit()
         except OSError as exc:
             rescue = _rescue(result, fmt)

@@ -189,13 +189,17 @@ class BlockConfigError(CosimError, ValueError):
     parameter : str or None
         The parameter at fault, so the caller can point at its YAML line.
     suggestion : str or None
+    path : tuple or None
+        The YAML path at fault relative to the block (``("energy", "stored")``), where
+        it is not a parameter.
     """
 
     def __init__(self, message: str, parameter: str | None = None,
-                 suggestion: str | None = None):
+                 suggestion: str | None = None, path: tuple | None = None):
         super().__init__(message)
         self.parameter = parameter
         self.suggestion = suggestion
+        self.path = path
 
 
 class UnknownBlockType(CosimError, LookupError):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import html
 
 from cosim.blocks.registry import UnknownBlockType, block_type
+from cosim.report.content import verdict
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -57,13 +58,13 @@ def result_html(result) -> str:
         parts.append(f"error: {html.escape(str(result.error))}")
     if result.record_every == 1 and len(result.times) >= 2:
         audit = result.audit()
-        checks = [[f"{g}.{c}", "PASS" if r["passed"] else "FAIL", f"{r['margin_J']:.4g} J"]
+        checks = [[f"{g}.{c}", verdict(r), f"{r['margin_J']:.4g} J"]
                   for g, v in audit["groups"].items() for c, r in v["checks"].items()]
         if checks:
             parts.append(_table(["check", "verdict", "margin"], checks))
         bonds = [[n, f"{b['residual_J']:.4g} J",
                   f"{100 * b['checks']['coupling']['fraction_of_net']:.3g} %",
-                  "PASS" if b["checks"]["coupling"]["passed"] else "FAIL"]
+                  verdict(b["checks"]["coupling"])]
                  for n, b in audit["bonds"].items()]
         if bonds:
             parts.append(_table(["bond", "created", "of net", "coupling"], bonds))

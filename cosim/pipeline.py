@@ -57,7 +57,7 @@ class Result(Recording):
             if self.record_every != 1:
                 raise ValueError("the audit needs every base step recorded; this run used "
                                  f"record.every = {self.record_every}")
-            self._audit = audit(self.times, self.__getitem__, self.audit_spec)
+            self._audit = audit(self.times, self.__getitem__, self.audit_spec, self.events)
         return self._audit
 
     def _repr_html_(self) -> str:

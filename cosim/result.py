@@ -58,8 +58,12 @@ class Recording:
         recording and the loop itself.
     """
 
-    def __init__(self, plan, recorder, meter, status, error, wall_time, steps):
+    def __init__(self, plan, recorder, meter, status, error, wall_time, steps,
+                 events=()):
         self.status = status
+        #: The timed events applied, with the work each did on its block
+        #: (:func:`cosim.engine.runtime.apply_event`).
+        self.events = list(events)
         self.error = error
         self.wall_time = wall_time
         self.steps = steps
@@ -173,6 +177,7 @@ class Recording:
             "port_energy_J": self.port_energy,
             "model_exchange": self.solver_stats,
             "bonds": {name: ports for name, ports in self.bonds},
+            "events": self.events,
             "record_every": self.record_every,
             "paper": self.paper,
             "report": self.report_section,

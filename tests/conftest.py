@@ -96,6 +96,14 @@ def msd_path() -> Path:
     return ROOT / "fmus" / "msd"
 
 
+@pytest.fixture(scope="session")
+def bare_msd_path(tmp_path_factory) -> Path:
+    """The msd source FMU without its energy annotation: an FMU that declares nothing
+    of its energy unless the YAML does."""
+    from tests.support import without_energy_annotation
+    return without_energy_annotation(ROOT / "fmus" / "msd", tmp_path_factory.mktemp("bare"))
+
+
 @pytest.fixture
 def msd3_path() -> Path:
     """The same model as an FMI 3.0 co-simulation source FMU."""

@@ -51,3 +51,30 @@ class Mass2D(Block):
 
 
 cosim.register_block(Mass2D)
+
+
+def without_energy_annotation(source_fmu, into) -> "Path":
+    """A copy of a source FMU folder without its ``cosim`` energy annotation.
+
+    For tests of what the audit does with an FMU that carries no energy metadata
+    (cosim/fmu/energy_annotation.py): the copy builds into its own cached binary.
+
+    Parameters
+    ----------
+    source_fmu : Path
+        A source FMU folder (``modelDescription.xml`` and ``sources/``).
+    into : Path
+        An empty folder of the test's; the copy is ``into / source_fmu.name``.
+    """
+    import re
+    import shutil
+    from pathlib import Path
+    copy = Path(into) / Path(source_fmu).name
+    shutil.copytree(source_fmu, copy)
+    description = copy / "modelDescription.xml"
+    text = description.read_text()
+    bare = re.sub(r"\s*<VendorAnnotations>.*?</VendorAnnotations>", "", text, flags=re.S)
+    if bare == text:
+        raise ValueError(f"{description} has no VendorAnnotations to remove")
+    description.write_text(bare)
+    return copy

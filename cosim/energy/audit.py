@@ -42,6 +42,8 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.energy.checks import GROUP_CHECKS, GroupSeries
+from cosim.energy.evidence import (PASSED, UNVERIFIED, balance_blind, coupling_evidence,
+                                   status_of, summarize)
 from cosim.energy.spec import AuditSpec, GroupAccount, PortAccount
 
 
@@ -70,8 +72,10 @@ def _within(value: float, tolerance: float, scale: float) -> bool:
 class _Ports:
     """Per-port series: sampled energy, the block's own view, and the energy delivered."""
 
-    def __init__(self, times, column, spec: AuditSpec):
+    def __init__(self, times, column, spec: AuditSpec, events=()):
         self.times, self.column = times, column
+        self.algorithm = spec.algorithm
+        self.events = [e for e in events if e.get("work_J") is not None]
         self.spec = {p.name: p for p in spec.ports}
         self.block = {b.name: b for b in spec.blocks}
         self.sampled = {p.name: port_energy_series(times, column, p) for p in spec.ports}
@@ -82,6 +86,20 @@ class _Ports:
             self.partner[a], self.partner[b] = b, a
             self.bond_of[a] = self.bond_of[b] = bond.name
 
+    def event_work(self, block: str) -> np.ndarray:
+        """Work the timed events did on ``block`` since the start, at every sample [J].
+
+        An event applied at t_n shows in the sample of t_n (events come before the
+        output pass), so its work counts from that sample on.
+        """
+        work = np.zeros_like(self.times)
+        for event in self.events:
+            if event["block"] == block:
+                row = int(np.searchsorted(self.times, event["time_s"] - 1e-9 * max(
+                    abs(event["time_s"]), 1.0)))
+                work[row:] += event["work_J"]
+        return work
+
     def exact(self, name: str) -> np.ndarray | None:
         port = self.spec[name]
         return _from_start(self.column(port.exact)) if port.exact else None
@@ -91,13 +109,13 @@ class _Ports:
         port = self.spec[name]
         if port.view == "exact":
             return self.exact(name)
-        if port.view == "balance":
+        if port.view == "balance":   # what the events did is not what the port delivered
             block = self.block[port.block]
-            energy = _from_start(self.column(block.stored))
+            energy = _from_start(self.column(block.stored)) - self.event_work(block.name)
             if block.dissipated:
                 energy = energy + _from_start(self.column(block.dissipated))
             return energy
-        return self.sampled[name]
+        return self.sampled[name]   # meter, or held (a discrete-time block's own ledger)
 
     def transfer(self, bond_ports) -> tuple[str, str, np.ndarray]:
         """(admittance port, impedance port, energy into the admittance side [J])."""
@@ -150,6 +168,10 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
         net = float(np.max(np.abs(transfer)))
         metered = float(ports.sampled[admittance][-1] + ports.sampled[impedance][-1])
         peak = int(np.argmax(np.abs(created)))
+        evidence = coupling_evidence(admittance, impedance,
+                                     {p: ports.spec[p].view for p in bond.ports},
+                                     ports.algorithm)
+        passed = _within(residual, bond.tolerance, net)
         out[bond.name] = {
             "ports": list(bond.ports),
             "sides": {"admittance": {"port": admittance, "view": ports.spec[admittance].view},
@@ -160,7 +182,9 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
             "peak_created_J": float(created[peak]), "peak_at_s": float(ports.times[peak]),
             "ecco": _ecco(ports, admittance, impedance, through),
             "checks": {"coupling": {
-                "passed": _within(residual, bond.tolerance, net), "created_J": residual,
+                "status": status_of(passed, evidence["blind"]),
+                "passed": status_of(passed, evidence["blind"]) == PASSED,
+                "evidence": evidence, "created_J": residual,
                 "fraction_of_through": _fraction(residual, through),
                 "fraction_of_net": _fraction(residual, net), "tolerance": bond.tolerance}},
         }
@@ -224,30 +248,64 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
     out = {}
     for block in spec.blocks:
         if block.stored is None:
+            if block.ports:
+                out[block.name] = _unclosed_block(ports, block)
             continue
         energy_in = sum(float(ports.balance_input(p)[-1]) for p in block.ports)
+        events = float(ports.event_work(block.name)[-1])
         stored = ports.column(block.stored)
         dissipated = ports.column(block.dissipated) if block.dissipated else np.zeros(2)
         change, lost = float(stored[-1] - stored[0]), float(dissipated[-1] - dissipated[0])
         supplied = ports.column(block.supplied) if block.supplied else np.zeros(2)
         source = float(supplied[-1] - supplied[0])
-        residual = energy_in + source - change - lost
+        residual = energy_in + source + events - change - lost
         through = sum(ports.through[p] for p in block.ports)
         # The energy that went through, floored by the energy the block holds, so that
         # round-off in a block nothing crossed is not a 100 % residual.
         scale = max(through, abs(change), abs(lost), abs(source),
                     float(np.max(np.abs(stored))))
+        passed = _within(residual, block.tolerance, scale)
         out[block.name] = {
-            "energy_in_J": energy_in, "supplied_J": source, "stored_change_J": change,
-            "dissipated_J": lost,
+            "energy_in_J": energy_in, "supplied_J": source, "event_work_J": events,
+            "stored_change_J": change, "dissipated_J": lost,
             "balance_residual_J": residual, "through_J": through,
             "balance_fraction": _fraction(residual, scale),
-            "checks": {"balance": {"passed": _within(residual, block.tolerance, scale),
+            "checks": {"balance": {"status": status_of(passed), "passed": passed,
+                                   "evidence": _balance_evidence(ports, block),
                                    "residual_J": residual,
                                    "fraction": _fraction(residual, scale),
                                    "tolerance": block.tolerance}},
         }
     return out
+
+
+def _balance_evidence(ports: _Ports, block) -> dict:
+    """What a block's balance was computed from: per port, where the energy in came
+    from; the storage, dissipation and supply columns; the events' work."""
+    def source(name):
+        if ports.spec[name].view == "balance":
+            return "sampled (the block's own view is its balance)"
+        if name in ports.partner:
+            return f"bond {ports.bond_of[name]} transfer"
+        return "exact" if ports.spec[name].exact else "sampled"
+    return {"ports": {p: source(p) for p in block.ports}, "stored": block.stored,
+            "dissipated": block.dissipated, "supplied": block.supplied,
+            "events": [e["event"] for e in ports.events if e["block"] == block.name],
+            "blind": None}
+
+
+def _unclosed_block(ports: _Ports, block) -> dict:
+    """The entry of a block with power ports and no stored energy: its energy in, and a
+    balance check that cannot be given."""
+    energy_in = sum(float(ports.delivered(p)[-1]) for p in block.ports)
+    blind = balance_blind(block.name)
+    return {"energy_in_J": energy_in, "through_J": sum(ports.through[p] for p in block.ports),
+            "checks": {"balance": {"status": UNVERIFIED, "passed": False,
+                                   "evidence": {"ports": {p: ports.spec[p].view
+                                                          for p in block.ports},
+                                                "stored": None, "blind": blind},
+                                   "residual_J": None, "fraction": None,
+                                   "tolerance": block.tolerance}}}
 
 
 def _group_series(ports: _Ports, group: GroupAccount) -> GroupSeries:
@@ -260,10 +318,29 @@ def _group_series(ports: _Ports, group: GroupAccount) -> GroupSeries:
         supply = supply + weight * ports.delivered(name)
         sampled = sampled + weight * ports.sampled[name]
         through += abs(weight) * ports.through[name]
+    events = np.zeros_like(ports.times)
+    for block in group.blocks:
+        events = events + ports.event_work(block)
     storage = np.zeros_like(ports.times)
     for column, weight in group.storage:
         storage = storage + weight * ports.column(column)
-    return GroupSeries(ports.times, supply, sampled, storage, through)
+    return GroupSeries(ports.times, supply + events, sampled + events, storage, through,
+                       tuple(group.boundary), events, group.name)
+
+
+def _group_evidence(ports: _Ports, group: GroupAccount) -> dict:
+    """The boundary transfers a group's supply sums: per port, its weight and where the
+    energy it delivered was taken from; the storage columns; the events on members."""
+    def source(name):
+        if name in ports.partner:
+            admittance, _, _ = ports.transfer((name, ports.partner[name]))
+            return (f"bond {ports.bond_of[name]}: transfer as {admittance} integrated it "
+                    f"({ports.spec[admittance].view})")
+        return "open port: " + ("exact" if ports.spec[name].exact else "sampled")
+    return {"boundary": [{"port": p, "weight": group.weights.get(p, 1.0), "from": source(p)}
+                         for p in group.boundary],
+            "storage": [{"signal": c, "weight": w} for c, w in group.storage],
+            "events": [e["event"] for e in ports.events if e["block"] in group.blocks]}
 
 
 def _group_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
@@ -277,12 +354,14 @@ def _group_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
                            "initial_storage_J": flows.initial_storage,
                            "final_supply_J": float(flows.supply[-1]),
                            "sampled_final_supply_J": float(flows.sampled_supply[-1]),
-                           "checks": {name: GROUP_CHECKS[name](flows)
+                           "event_work_J": float(flows.event_work[-1]),
+                           "checks": {name: {**GROUP_CHECKS[name](flows),
+                                             "evidence": _group_evidence(ports, group)}
                                       for name in group.checks}}
     return out
 
 
-def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
+def audit(times: np.ndarray, column, spec: AuditSpec, events=()) -> dict:
     """The audit of a run.
 
     Parameters
@@ -292,31 +371,28 @@ def audit(times: np.ndarray, column, spec: AuditSpec) -> dict:
     column : callable
         ``column(name)`` -> the recorded samples of a signal element.
     spec : AuditSpec
+    events : list of dict
+        The timed events applied, with the work each did on its block
+        (:func:`cosim.engine.runtime.apply_event`, ``run.json``'s ``events``).
 
     Returns
     -------
     dict
         The content of ``audit.json`` (see the module docstring), plus
         ``"series"``: per-port, per-bond and per-group time series for the report.
-        ``summary.passed`` covers the group checks; ``summary.warnings`` lists
-        the coupling and balance checks that failed, and ``summary.strict_passed``
-        requires those too.
+        Every check has ``status`` (passed, failed, unverified) and ``evidence``
+        (:mod:`cosim.energy.evidence`); ``summary`` counts them
+        (:func:`cosim.energy.evidence.summarize`).
     """
-    ports = _Ports(times, column, spec)
+    ports = _Ports(times, column, spec, events)
     series = {"time": times}
     for name in ports.spec:
         series[f"port:{name}"] = ports.sampled[name]
     entries = {"ports": _port_entries(ports), "bonds": _bond_entries(ports, spec, series),
                "blocks": _block_entries(ports, spec), "groups": _group_entries(ports, spec, series)}
-    failed = [f"{g}.{c}" for g, v in entries["groups"].items() for c, r in v["checks"].items()
-              if not r["passed"]]
-    warnings = [f"{kind}.{name}.{c}" for kind in ("bonds", "blocks")
-                for name, v in entries[kind].items() for c, r in v["checks"].items()
-                if not r["passed"]]
+    entries["events"] = [dict(e) for e in events]
     ecco = {name: b["ecco"]["relative_error"] for name, b in entries["bonds"].items()}
-    entries["summary"] = {"passed": not failed, "failed": failed,
-                          "least_accurate_bond": max(ecco, key=ecco.get) if ecco else None,
-                          "checks": sum(len(v["checks"]) for v in entries["groups"].values()),
-                          "warnings": warnings, "strict_passed": not failed and not warnings}
+    entries["summary"] = {**summarize(entries),
+                          "least_accurate_bond": max(ecco, key=ecco.get) if ecco else None}
     entries["series"] = series
     return entries

@@ -32,12 +32,15 @@ from typing import Callable
 
 import numpy as np
 
+from cosim.energy.evidence import PASSED, closed_group_blind, status_of
 from cosim.errors import choices, did_you_mean
 
 #: Keys every check's result has: ``passed`` (bool); ``margin_J``, the smallest over
 #: time of how far the group is from failing [J] (negative, beyond round-off, when it
 #: failed) and ``t_min_s``, when [s]; ``violations``, the runs of samples where it
-#: failed, [[t0, t1], ...] [s].
+#: failed, [[t0, t1], ...] [s]. A kind may add ``blind``, why its figure says nothing
+#: for this group; the result then has ``status`` ``unverified`` (else ``passed`` or
+#: ``failed``) and ``passed`` False.
 RESULT_KEYS = frozenset({"passed", "margin_J", "t_min_s", "violations"})
 
 #: The checks of a group whose ``checks`` are not given.
@@ -71,6 +74,13 @@ class GroupSeries:
     through : float
         Weighted energy through the boundary ports, sum of |weight| x integral
         of |power| [J].
+    boundary : tuple of str
+        The boundary ports (none: a closed group).
+    event_work : ndarray or None
+        Work the timed events did on the group's blocks since the start [J],
+        included in ``supply`` and ``sampled_supply``.
+    name : str
+        The group's name, for messages.
     """
 
     times: np.ndarray
@@ -78,6 +88,9 @@ class GroupSeries:
     sampled_supply: np.ndarray
     storage: np.ndarray
     through: float
+    boundary: tuple = ()
+    event_work: np.ndarray | None = None
+    name: str = "group"
 
     @property
     def initial_storage(self) -> float:
@@ -104,6 +117,8 @@ class GroupCheck:
         missing = RESULT_KEYS - set(result)
         if missing:
             raise TypeError(f"group check '{self.name}' returned no {sorted(missing)}")
+        result.setdefault("status", status_of(result["passed"], result.get("blind")))
+        result["passed"] = result["status"] == PASSED
         return result
 
 
@@ -160,7 +175,8 @@ def passivity(series: GroupSeries) -> dict:
     k = int(np.argmin(margin))
     return {"passed": not bool(bad.any()), "margin_J": float(margin[k]),
             "t_min_s": float(series.times[k]), "violations": intervals(series.times, bad),
-            "sampled_margin_J": float(np.min(series.sampled_supply + storage0))}
+            "sampled_margin_J": float(np.min(series.sampled_supply + storage0)),
+            "blind": None if series.boundary else closed_group_blind(series.name)}
 
 
 @register_check("lossless")

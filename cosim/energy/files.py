@@ -60,7 +60,8 @@ def audit_run(info: dict, df: pd.DataFrame) -> dict:
     missing = sorted({c for p in spec.ports for c in p.held + p.moving} - set(df.columns))
     if missing:
         raise RunFilesError(f"the time series lacks port signals the audit needs: {missing}")
-    return audit(df["time"].to_numpy(), lambda c: df[c].to_numpy(), spec)
+    return audit(df["time"].to_numpy(), lambda c: df[c].to_numpy(), spec,
+                 info.get("events") or [])
 
 
 def write_audit(directory: str | Path, result: dict) -> Path:

@@ -12,6 +12,7 @@ import ast
 import operator
 from dataclasses import asdict, dataclass, field
 
+from cosim.block import own_view
 from cosim.diagram.model import AuditGroup, AuditSection
 from cosim.energy.checks import DEFAULT_CHECKS, GROUP_CHECKS, unknown_check_hint
 from cosim.errors import DiagramError, Problem, RunFilesError, choices, did_you_mean
@@ -36,10 +37,12 @@ class PortAccount:
         not moving between samples (see ``MeteredPort.output_held``).
     exact : str or None
         Column of the block's own integral of the port power [J].
-    view : {"exact", "balance", "meter"}
-        The block's own view of the energy it received through this port: its exact
-        integral, its storage change plus dissipation (a passive one-port block),
-        or, when it can say neither, the sampled meter.
+    view : {"exact", "balance", "held", "meter"}
+        The block's own view of the energy it received through this port
+        (:func:`cosim.block.own_view`): its exact integral, its storage change plus
+        dissipation (a passive one-port block), the sampled energy of a
+        discrete-time block (input and output held: its own ledger), or, when it
+        can say neither, the sampled meter.
     """
 
     name: str
@@ -144,6 +147,9 @@ class AuditSpec:
     blocks: list
     groups: list
     base_step: float
+    #: How the blocks exchange values (``gauss-seidel``, ``jacobi``, ``jacobi-plain``):
+    #: it decides which sampled views can see what a coupling creates.
+    algorithm: str = "gauss-seidel"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -166,7 +172,8 @@ class AuditSpec:
         return cls([PortAccount(**p) for p in data["ports"]],
                    [_bond_account(b) for b in data["bonds"]],
                    [BlockAccount(**b) for b in data["blocks"]],
-                   [GroupAccount(**g) for g in data["groups"]], float(data["base_step"]))
+                   [GroupAccount(**g) for g in data["groups"]], float(data["base_step"]),
+                   data.get("algorithm", "gauss-seidel"))
 
 
 def _bond_account(data: dict) -> BondAccount:
@@ -239,7 +246,7 @@ def build_spec(plan) -> AuditSpec:
                                                 for mp in layout.ports if mp.block == b],
                                    column(block.stored_energy), column(block.dissipated_energy),
                                    supplied=column(getattr(block, "supplied_energy", None))))
-        if getattr(block, "passive_one_port", False) and \
+        if getattr(block, "passive_one_port", None) is True and \
                 (len(blocks[-1].ports) != 1 or blocks[-1].stored is None):
             path = plan.block_paths[block.name] + ("energy", "passive_one_port")
             problems.append(Problem(
@@ -253,8 +260,7 @@ def build_spec(plan) -> AuditSpec:
     for mp in layout.ports:
         block = plan.blocks[mp.block]
         exact = columns[mp.exact_energy] if mp.exact_energy is not None else None
-        view = "exact" if exact else "balance" if getattr(block, "passive_one_port", False) \
-            else "meter"
+        view = own_view(block, next(p for p in block.ports if p.name == mp.name))
         ports.append(PortAccount(f"{names[mp.block]}.{mp.name}", names[mp.block], mp.kind,
                                  mp.sign, [columns[i] for i in mp.held],
                                  [columns[i] for i in mp.moving], exact, mp.output_held, view))
@@ -267,7 +273,7 @@ def build_spec(plan) -> AuditSpec:
               for group in section.groups]
     if problems:
         raise DiagramError(problems)
-    return AuditSpec(ports, bonds, blocks, groups, plan.base_step)
+    return AuditSpec(ports, bonds, blocks, groups, plan.base_step, plan.algorithm)
 
 
 def _correction_account(plan, bond, ports: list) -> CorrectionAccount | None:

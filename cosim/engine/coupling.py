@@ -31,7 +31,7 @@ import re
 from dataclasses import dataclass
 
 from cosim.blocks.bond_correction import BondCorrection
-from cosim.block import BlockConfigError
+from cosim.block import BlockConfigError, own_view
 from cosim.diagram.model import BondSpec, Diagram
 from cosim.engine.signals import parse_ref
 from cosim.errors import ProblemCollector, choices, did_you_mean
@@ -66,10 +66,12 @@ def correction_name(bond: str) -> str:
 
 
 def _own_view(block, port) -> list:
-    """The outputs whose sum is the block's own view of the energy into ``port``."""
-    if port.exact_energy is not None:
+    """The outputs whose sum is the block's own view of the energy into ``port``
+    (none: the element meters the port)."""
+    view = own_view(block, port)
+    if view == "exact":
         return [port.exact_energy]
-    if getattr(block, "passive_one_port", False) and block.stored_energy:
+    if view == "balance":
         return [n for n in (block.stored_energy, block.dissipated_energy) if n]
     return []
 

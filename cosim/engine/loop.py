@@ -83,6 +83,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
     sampling_pass = [(slots[i], ratio) for i, ratio in passes.sampling]
     update_pass = [(slots[i], ratio, g, r) for i, ratio, g, r in passes.update]
     events = list(plan.events)
+    event_work = []
     next_event = events[0].step if events else -1
     status, error = "ok", None
     current = None
@@ -100,9 +101,8 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
             while n == next_event:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
-                apply_event(plan, event)
                 # The change shows from t_n on, also where the output pass would skip it.
-                current.output(t, current.u, current.x, current.p, current.y)
+                event_work.append(apply_event(plan, event, t))
                 next_event = events[0].step if events else -1
             for sl, ratio, gathers, computes in entries:
                 if ratio != 1 and n % ratio:
@@ -159,4 +159,4 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
     if bar is not None:
         bar.close(plan.time_at(n))
     wall = _time.perf_counter() - wall0
-    return Recording(plan, recorder, meter, status, error, wall, n)
+    return Recording(plan, recorder, meter, status, error, wall, n, event_work)

@@ -77,7 +77,12 @@ class Slot:
 
 @dataclass
 class Event:
-    """A resolved timed event: at base step ``step`` set a parameter or an input."""
+    """A resolved timed event: at base step ``step`` set a parameter or an input.
+
+    ``stored`` is the index in ``s`` of the block's stored-energy output [J], read
+    just before and just after the change to measure the work the event did on the
+    block (None: the block declares no stored energy).
+    """
 
     step: int
     time: float
@@ -86,6 +91,7 @@ class Event:
     input_index: np.ndarray | None
     value: object
     label: str
+    stored: int | None = None
 
 
 class Plan:
@@ -201,9 +207,9 @@ class Plan:
                 block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
                                  spec.fmi_type, spec.substeps, spec.energy.get("stored"),
                                  spec.energy.get("dissipated"), spec.vectors,
-                                 spec.energy.get("passive_one_port", False),
-                                 spec.solver, spec.tolerance)
-                block.supplied_energy = spec.energy.get("supplied")
+                                 spec.energy.get("passive_one_port"),
+                                 spec.solver, spec.tolerance,
+                                 supplied_energy=spec.energy.get("supplied"))
                 return block, step
             cls = block_type(spec.type)
             if spec.step is None and cls.default_step is not None:
@@ -218,7 +224,8 @@ class Plan:
             problems.add(exc.message, self.diagram.where(spec.path + ("type",)),
                          spec.path + ("type",), exc.suggestion)
         except BlockConfigError as exc:
-            path = spec.path + (("parameters", exc.parameter) if exc.parameter else ())
+            path = spec.path + (("parameters", exc.parameter) if exc.parameter
+                                else exc.path or ())
             if exc.parameter and exc.parameter not in spec.parameters:
                 path = spec.path + ("parameters",) if spec.parameters else spec.path
             problems.add(str(exc), self.diagram.where(path), path, exc.suggestion)
@@ -392,6 +399,9 @@ class Plan:
             late = spec.at > self.stop + 1e-9 * self.base_step  # a shortened run never gets there
             b = index[spec.block]
             block = self.blocks[b]
+            stored = layout.signals[b].get(block.stored_energy) if block.stored_energy \
+                else None
+            stored = stored.start if stored is not None else None
             step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
             # A block sampling every k base steps sees the change at its next sample.
             step = -(-step // self.ratios[b]) * self.ratios[b]
@@ -410,7 +420,8 @@ class Plan:
                     continue
                 if not late:
                     self.events.append(Event(step, spec.at, b, spec.parameter, None,
-                                             spec.value, f"{spec.block}.{spec.parameter}"))
+                                             spec.value, f"{spec.block}.{spec.parameter}",
+                                             stored))
                 continue
             ref = parse_ref(f"{spec.block}.{spec.input}", layout.signals[b])
             slot = layout.signals[b].get(ref.port)
@@ -438,7 +449,7 @@ class Plan:
                 continue
             if not late:
                 self.events.append(Event(step, spec.at, b, None, idx, value,
-                                         f"{spec.block}.{spec.input}"))
+                                         f"{spec.block}.{spec.input}", stored))
         self.events.sort(key=lambda e: (e.step, e.time))
 
     # ----------------------------------------------------------------- recording

@@ -26,13 +26,37 @@ from cosim.result import Recording
 CHECK_EVERY = 8192
 
 
-def apply_event(plan, event) -> None:
-    """Set the parameter or the input a timed event names."""
+def apply_event(plan, event, t: float) -> dict:
+    """Set the parameter or the input a timed event names, at ``t`` [s], and measure
+    the work it did on the block.
+
+    The block's outputs are computed again after the change, so that it shows from
+    t on. Where the block declares its stored energy, they are computed also just
+    before, with the same state and inputs: the difference of the two stored
+    energies is the work the event did on the block [J] (raising a spring's
+    stiffness at a given elongation stores energy that no port delivered).
+
+    Returns
+    -------
+    dict
+        ``event``, ``block``, ``time_s``, ``step``, and ``stored_before_J``,
+        ``stored_after_J``, ``work_J`` (None where the block declares no stored
+        energy).
+    """
     slot = plan.slots[event.slot]
+    before = None
+    if event.stored is not None:
+        slot.output(t, slot.u, slot.x, slot.p, slot.y)
+        before = float(plan.s[event.stored])
     if event.parameter is not None:
         slot.block.set_parameter(event.parameter, event.value, slot.p)
     else:
         plan.s[event.input_index] = event.value
+    slot.output(t, slot.u, slot.x, slot.p, slot.y)
+    after = float(plan.s[event.stored]) if event.stored is not None else None
+    return {"event": event.label, "block": slot.block.name, "time_s": t,
+            "step": event.step, "stored_before_J": before, "stored_after_J": after,
+            "work_J": after - before if before is not None else None}
 
 
 def stopped_by(exc: BaseException, block: str | None, time: float,

@@ -22,6 +22,7 @@ from cosim.errors import FmuError, FmuLoadError, choices, did_you_mean
 from cosim.fmu.binary import check_before_loading
 from cosim.fmu.build import binary_platform, resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
+from cosim.fmu.energy_annotation import merge_energy, read_energy_annotation
 from cosim.fmu.instance import VALUE_KINDS, FmuInstance, pointer, vr_array
 from cosim.fmu.kinds import instance_class, major_version
 from cosim.ports import Parameter, PowerPort, Signal
@@ -97,12 +98,17 @@ class FmuBlock(Block):
         Model exchange only: fixed-step RK4 (default) or adaptive Dormand-Prince 5(4).
     tolerance : dict or None
         ``{"relative": 1e-6, "absolute": 1e-8}`` (the defaults) for ``rk45``.
-    stored_energy, dissipated_energy : str, optional
-        Output variables carrying the stored and dissipated energy [J].
-    passive_one_port : bool
+    stored_energy, dissipated_energy, supplied_energy : str, optional
+        Output variables carrying the stored, dissipated and internally supplied
+        energy [J].
+    passive_one_port : bool or None
         The FMU has one power port and no internal source, so its stored plus
         dissipated energy is what entered through that port (``energy:
-        {passive_one_port: true}`` in YAML).
+        {passive_one_port: true}`` in YAML); None: decided by
+        :func:`cosim.block.is_passive_one_port`.
+
+    The FMU's own energy annotation (:mod:`cosim.fmu.energy_annotation`) supplies
+    what these leave out; where both say something they must agree.
     vectors : dict, optional
         ``{name: [var, var, ...]}``: scalar FMU variables of one causality, type
         and unit grouped into one vector signal (``q: [q_1, q_2]``).
@@ -112,7 +118,7 @@ class FmuBlock(Block):
 
     def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
                  substeps=1, stored_energy=None, dissipated_energy=None, vectors=None,
-                 passive_one_port=False, solver=None, tolerance=None):
+                 passive_one_port=None, solver=None, tolerance=None, supplied_energy=None):
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
@@ -125,9 +131,17 @@ class FmuBlock(Block):
         self.rtol = float(tolerance.get("relative", 1e-6))
         self.atol = float(tolerance.get("absolute", 1e-8))
         self._check_types()
-        self.stored_energy = stored_energy
-        self.dissipated_energy = dissipated_energy
-        self.passive_one_port = bool(passive_one_port)
+        given = {"stored": stored_energy, "dissipated": dissipated_energy,
+                 "supplied": supplied_energy, "passive_one_port": passive_one_port}
+        energy, ports = merge_energy({k: v for k, v in given.items() if v is not None},
+                                     ports, dict(vectors or {}),
+                                     read_energy_annotation(self.fmu_path),
+                                     self.fmu_path.name)
+        self.stored_energy = energy.get("stored")
+        self.dissipated_energy = energy.get("dissipated")
+        self.supplied_energy = energy.get("supplied")
+        one_port = energy.get("passive_one_port")
+        self.passive_one_port = None if one_port is None else bool(one_port)
         self._port_specs = dict(ports or {})
         #: FMU variable name -> (signal name, element) once vectors are grouped.
         self.element_of: dict[str, tuple[str, int]] = {}

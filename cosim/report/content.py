@@ -36,13 +36,39 @@ def incomplete(run: dict) -> str | None:
     return f"{status}: {run.get('error') or 'no error recorded'}"
 
 
+#: How each status is printed.
+VERDICT_WORDS = {"passed": "PASS", "failed": "FAIL", "unverified": "UNVERIFIED"}
+
+
+def status(check: dict) -> str:
+    """A check's ``status`` (passed, failed, unverified); from ``passed`` in audits written
+    before cosim gave checks a status."""
+    return check.get("status") or ("passed" if check["passed"] else "failed")
+
+
+def verdict(check: dict | None) -> str:
+    """PASS, FAIL or UNVERIFIED for a check result; n/a for none."""
+    return VERDICT_WORDS[status(check)] if check else "n/a"
+
+
+def checks_line(summary: dict) -> str:
+    """``passivity passed; checks: 9 passed, 2 failed, 3 unverified``: the audit in a line."""
+    counts = summary.get("counts")
+    line = f"passivity {'passed' if summary['passed'] else 'FAILED'}"
+    if counts:
+        line += (f"; checks: {counts['passed']} passed, {counts['failed']} failed, "
+                 f"{counts['unverified']} unverified")
+    return line
+
+
 def check_rows(audit: dict) -> list[dict]:
-    """One row per group check: group, check, passed, margin_J, t_min_s, violations (list),
-    sampled_margin_J."""
+    """One row per group check: group, check, passed, status, margin_J, t_min_s,
+    violations (list), sampled_margin_J."""
     rows = []
     for group, g in audit.get("groups", {}).items():
         for check, c in g.get("checks", {}).items():
             rows.append({"group": group, "check": check, "passed": bool(c["passed"]),
+                         "status": status(c),
                          "margin_J": c["margin_J"], "t_min_s": c["t_min_s"],
                          "violations": list(c.get("violations", [])),
                          "sampled_margin_J": c.get("sampled_margin_J")})
@@ -62,12 +88,24 @@ def bond_notes(bond: dict) -> str:
     return out
 
 
+def unverified_lines(audit: dict) -> list[str]:
+    """One line per unverified check: what it could not see, and the cure."""
+    out = []
+    for kind, label in (("groups", "group"), ("bonds", "bond"), ("blocks", "block")):
+        for name, entry in audit.get(kind, {}).items():
+            for check, c in entry.get("checks", {}).items():
+                if status(c) == "unverified":
+                    blind = c.get("blind") or c.get("evidence", {}).get("blind") or ""
+                    out.append(f"{label} {name}: the {check} check is unverified: {blind}")
+    return out
+
+
 def warning_lines(audit: dict) -> list[str]:
     """One line per failed coupling or balance check, with its cure."""
     out = []
     for name, b in audit.get("bonds", {}).items():
         c = b.get("checks", {}).get("coupling")
-        if c and not c["passed"]:
+        if c and status(c) == "failed":
             what = "created" if c["created_J"] > 0 else "destroyed"
             out.append(f"bond {name}: the sampled coupling {what} {fmt(abs(c['created_J']))} J, "
                        f"{fmt(100 * abs(c['fraction_of_net']))} % of the net transfer "
@@ -78,7 +116,7 @@ def warning_lines(audit: dict) -> list[str]:
                           "max_damping: ...}"))
     for name, b in audit.get("blocks", {}).items():
         c = b.get("checks", {}).get("balance")
-        if c and not c["passed"]:
+        if c and status(c) == "failed":
             out.append(f"block {name}: energy delivered - storage change - dissipation = "
                        f"{fmt(c['residual_J'])} J, {fmt(100 * abs(c['fraction']))} % of the "
                        f"energy through its ports (tolerance {fmt(100 * c['tolerance'])} %)"
@@ -107,8 +145,9 @@ def audit_tables(audit: dict) -> dict:
 
     Keys: ``checks``, ``ports``, ``bonds``, ``blocks`` (see :data:`AUDIT_SECTIONS`).
     """
-    checks = [[r["group"], r["check"], "PASS" if r["passed"] else "FAIL", fmt(r["margin_J"]),
-               fmt(r["t_min_s"]), str(len(r["violations"])), fmt(r["sampled_margin_J"])]
+    checks = [[r["group"], r["check"], VERDICT_WORDS[r["status"]], fmt(r["margin_J"]),
+               fmt(r["t_min_s"]), str(len(r["violations"])), fmt(r["sampled_margin_J"]),
+               group_evidence(audit["groups"][r["group"]]["checks"][r["check"]])]
               for r in check_rows(audit)]
     ports = [[name, p["block"], p["kind"], p.get("output", "moving"), fmt(p["energy_J"]),
               fmt(p["exact_energy_J"]), p.get("view", "meter"), fmt(p.get("view_energy_J"))]
@@ -127,33 +166,55 @@ def audit_tables(audit: dict) -> dict:
                       fmt(b["ecco"]["relative_error"]) if "ecco" in b else "n/a",
                       f"{correction['method']}: {fmt(correction['correction_J'])}"
                       if correction else "zoh",
-                      ("PASS" if c["passed"] else "FAIL") if c else "n/a"])
+                      verdict(c or None)])
     blocks = [[name, fmt(b["energy_in_J"]), fmt(b.get("supplied_J", 0.0)),
-               fmt(b["stored_change_J"]), fmt(b["dissipated_J"]),
-               fmt(b["balance_residual_J"]), fmt(b["balance_fraction"]),
-               ("PASS" if b["checks"]["balance"]["passed"] else "FAIL")
-               if "checks" in b else "n/a"]
+               fmt(b.get("event_work_J", 0.0)), fmt(b.get("stored_change_J")),
+               fmt(b.get("dissipated_J")), fmt(b.get("balance_residual_J")),
+               fmt(b.get("balance_fraction")),
+               verdict(b.get("checks", {}).get("balance"))]
               for name, b in audit.get("blocks", {}).items()]
+    events = [[e["event"], e["block"], fmt(e["time_s"]), fmt(e.get("stored_before_J")),
+               fmt(e.get("stored_after_J")), fmt(e.get("work_J"))]
+              for e in audit.get("events", [])]
     return {
-        "checks": (["group", "check", "passed", "margin_J", "t_min_s", "violations",
-                    "sampled_margin_J"], checks),
+        "checks": (["group", "check", "status", "margin_J", "t_min_s", "violations",
+                    "sampled_margin_J", "evidence"], checks),
         "ports": (["port", "block", "kind", "output", "sampled_J", "exact_J", "view",
                    "view_J"], ports),
         "bonds": (["bond", "admittance / impedance (view)", "transfer_J", "net_J", "through_J",
                    "created_J", "fraction_of_net", "peak_created_J", "metered_residual_J",
                    "ecco_error", "correction_J", "coupling"], bonds),
-        "blocks": (["block", "energy_in_J", "supplied_J", "stored_change_J", "dissipated_J",
-                    "balance_residual_J", "fraction_of_through", "balance"], blocks),
+        "blocks": (["block", "energy_in_J", "supplied_J", "event_work_J", "stored_change_J",
+                    "dissipated_J", "balance_residual_J", "fraction_of_through", "balance"],
+                   blocks),
+        "events": (["event", "block", "time_s", "stored_before_J", "stored_after_J",
+                    "work_J"], events),
     }
+
+
+def group_evidence(check: dict) -> str:
+    """What a group check summed, in a cell: each boundary port with its weight and the
+    view its transfer came from; the events on its blocks."""
+    evidence = check.get("evidence")
+    if not evidence:
+        return "n/a"
+    parts = [f"{fmt(b['weight'])} x {b['port']} ({b['from'].rsplit('(', 1)[-1].rstrip(')')})"
+             for b in evidence.get("boundary", [])]
+    text = " + ".join(parts) or "no boundary port"
+    if evidence.get("events"):
+        text += " + work of " + ", ".join(evidence["events"])
+    return text
 
 
 #: (key of :func:`audit_tables`, title, what the table shows, the text when it is empty).
 AUDIT_SECTIONS = (
     ("checks", "Passivity checks",
-     ("Weighted supply through each group's boundary, as the neighbours delivered it, plus "
+     ("Weighted supply through each group's boundary, as the neighbours delivered it "
+      "(and the work timed events did on its blocks), plus "
       "its initial storage, at every sample: the margin is the minimum, t_min_s its time, "
       "violations the number of intervals below zero; sampled_margin_J is the same minimum "
-      "on the group's own sampled ports."),
+      "on the group's own sampled ports; evidence, the boundary transfers summed and the "
+      "view each came from. UNVERIFIED: a group with no boundary port."),
      "No checks: the diagram declares no `audit.groups`."),
     ("ports", "Ports",
      ("Sampled energy into each block through each power port (input held, output moving "
@@ -162,7 +223,10 @@ AUDIT_SECTIONS = (
       "balance: storage change + dissipation of a passive one-port, or meter)."),
      "No power ports."),
     ("bonds", "Bonds",
-     ("Transfer = what the admittance side integrated (its view); created = impedance view "
+     ("A coupling check is UNVERIFIED where a side is seen only through its sampled meter "
+      "under Gauss-Seidel (the two meters agree by summation by parts whatever the coupling "
+      "did). "
+      "Transfer = what the admittance side integrated (its view); created = impedance view "
       "+ admittance view, the energy the sampled coupling created (> 0) or destroyed (< 0), "
       "as a fraction of the net transfer (the largest |transfer|), and its largest value "
       "during the run (peak); the coupling check passes within its tolerance. Metered "
@@ -175,9 +239,16 @@ AUDIT_SECTIONS = (
     ("blocks", "Block balances",
      ("Energy delivered (the bond's transfer at a bonded port; the sampled energy where "
       "the block's view of the port is its own balance) + energy its internal sources "
-      "supplied - change of storage - "
-      "dissipation, as a fraction of the energy through the block's ports."),
-     "No block declares its stored energy."),
+      "supplied + work the timed events did on it - change of storage - "
+      "dissipation, as a fraction of the energy through the block's ports; UNVERIFIED "
+      "for a block with power ports that declares no stored energy."),
+     "No block has power ports."),
+    ("events", "Timed events",
+     ("The work each timed event did on its block: the block's stored energy just after "
+      "the change minus just before, at the same state (n/a where the block declares no "
+      "stored energy). It is counted in the block's balance and its groups' supply, never "
+      "in a bond's created energy."),
+     "No timed events."),
 )
 
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 import html
 
 from cosim.report.blocks import Finding, Section, findings
-from cosim.report.content import AUDIT_SECTIONS, audit_tables, diagram_name, incomplete, run_facts
+from cosim.report.content import (AUDIT_SECTIONS, audit_tables, checks_line, diagram_name,
+                                  incomplete, run_facts)
 from cosim.report.figures import report_figures
 from cosim.report.inputs import ReportInputs
 from cosim.report.text import summary_text
@@ -31,6 +32,7 @@ th { background: #eee; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 td.pass { background: #c8e6c9; color: #1b5e20; font-weight: bold; }
 td.fail { background: #ffcdd2; color: #b71c1c; font-weight: bold; }
+td.unverified { background: #fff3cd; color: #7a4f01; font-weight: bold; }
 p.note { color: #444; }
 figure { margin: 16px 0 28px 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
@@ -47,8 +49,8 @@ def html_table(header: list, rows: list, caption: str | None = None) -> str:
     for row in rows:
         cells = []
         for cell in row:
-            if cell in ("PASS", "FAIL"):
-                cls = "pass" if cell == "PASS" else "fail"
+            if cell in ("PASS", "FAIL", "UNVERIFIED"):
+                cls = {"PASS": "pass", "FAIL": "fail", "UNVERIFIED": "unverified"}[cell]
             else:
                 cls = "num" if _is_number(cell) else ""
             cells.append(f'<td class="{cls}">{html.escape(cell)}</td>' if cls
@@ -86,6 +88,8 @@ def render_html(inputs: ReportInputs, found: list[Finding]) -> str:
                      f"{html.escape(run.get('error') or incomplete(run))}</div>")
     parts.append(f'<p>Status: <span class="{"status-ok" if status == "ok" else "status-bad"}">'
                  f"{html.escape(status)}</span></p>")
+    if audit.get("summary"):
+        parts.append(f"<p><b>Audit:</b> {html.escape(checks_line(audit['summary']))}</p>")
     parts.append('<ul class="facts">' + "".join(f"<li>{html.escape(f)}</li>"
                                                 for f in run_facts(run)) + "</ul>")
     tables = audit_tables(audit)

@@ -3,20 +3,23 @@
 from __future__ import annotations
 
 from cosim.report.blocks import Finding, Section, findings
-from cosim.report.content import (AUDIT_SECTIONS, audit_tables, bond_notes, check_rows, diagram_name, fmt,
-                                  incomplete, run_facts, warning_lines)
+from cosim.report.content import (AUDIT_SECTIONS, VERDICT_WORDS, audit_tables, bond_notes,
+                                  checks_line,
+                                  check_rows, diagram_name, fmt, incomplete, run_facts,
+                                  unverified_lines, verdict, warning_lines)
 from cosim.report.inputs import ReportInputs
 
 
 def summary_text(audit: dict, run: dict) -> str:
     """The plain-text summary of an audit (what ``cosim audit DIR`` prints).
 
-    One line per group check (PASS/FAIL, margin [J], time of the minimum,
+    One line per group check (PASS/FAIL/UNVERIFIED, margin [J], time of the minimum,
     number of violation intervals), per port (sampled energy into the block
     [J]), per bond (energy the coupling created [J], its share of the net
-    transfer, the coupling check), per block balance (residual [J], share of
-    the energy through, the balance check), a warning with its cure for every
-    failed coupling or balance check, then the run status.
+    transfer, the coupling check and the views it rests on), per block balance
+    (residual [J], share of the energy through, the balance check), per timed event
+    (the work it did [J]), a warning with its cure for every failed or unverified
+    check, then the counts of passed, failed and unverified checks and the run status.
     """
     lines = [f"energy audit of {diagram_name(run)}"
              + (f" ({run['diagram']})" if run.get("diagram") else "")]
@@ -29,7 +32,7 @@ def summary_text(audit: dict, run: dict) -> str:
         for r in rows:
             n = len(r["violations"])
             lines.append(f"check {r['group'] + '.' + r['check']:<{width}}  "
-                         f"{'PASS' if r['passed'] else 'FAIL'}  margin {fmt(r['margin_J'])} J"
+                         f"{VERDICT_WORDS[r['status']]}  margin {fmt(r['margin_J'])} J"
                          f"  min at t = {fmt(r['t_min_s'])} s  "
                          f"{n} violation interval{'' if n == 1 else 's'}")
     else:
@@ -42,26 +45,46 @@ def summary_text(audit: dict, run: dict) -> str:
     width = max((len(b) for b in bonds), default=0)
     for name, b in bonds.items():
         c = b.get("checks", {}).get("coupling")
-        verdict = f"  coupling {'PASS' if c['passed'] else 'FAIL'}" if c else ""
+        sides = b.get("sides", {})
+        views = "/".join(sides[s]["view"] for s in ("admittance", "impedance") if s in sides)
+        said = f"  coupling {verdict(c)}" + (f" ({views})" if views else "") if c else ""
         net = f" ({fmt(100 * c['fraction_of_net'])} % of net {fmt(b['net_J'])} J)" if c else ""
-        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{verdict}"
+        lines.append(f"bond  {name:<{width}}  created {fmt(b['residual_J'])} J{net}{said}"
                      + bond_notes(b))
     blocks = audit.get("blocks", {})
     width = max((len(b) for b in blocks), default=0)
     for name, b in blocks.items():
         c = b.get("checks", {}).get("balance")
-        verdict = f"  balance {'PASS' if c['passed'] else 'FAIL'}" if c else ""
+        said = f"  balance {verdict(c)}" if c else ""
+        if b.get("balance_residual_J") is None:
+            lines.append(f"block {name:<{width}}  energy in {fmt(b['energy_in_J'])} J, "
+                         f"no stored energy declared{said}")
+            continue
+        events = (f", events did {fmt(b['event_work_J'])} J" if b.get("event_work_J")
+                  else "")
         lines.append(f"block {name:<{width}}  balance residual {fmt(b['balance_residual_J'])} J"
-                     f"  ({fmt(100 * b['balance_fraction'])} % of through){verdict}")
+                     f"  ({fmt(100 * b['balance_fraction'])} % of through{events}){said}")
+    for e in audit.get("events", []):
+        work = f"did {fmt(e['work_J'])} J of work" if e.get("work_J") is not None else \
+            "work unknown (the block declares no stored energy)"
+        lines.append(f"event {e['event']} at t = {fmt(e['time_s'])} s: {work}")
     lines += [f"warning: {w}" for w in warning_lines(audit)]
+    lines += [f"warning: {w}" for w in unverified_lines(audit)]
     summary = audit.get("summary", {})
+    counts = summary.get("counts")
+    if counts:
+        lines.append(f"checks: {counts['passed']} passed, {counts['failed']} failed, "
+                     f"{counts['unverified']} unverified")
     failed = summary.get("failed", [])
     count = summary.get("checks", len(rows))
-    lines.append(f"checks: {count}, " + (f"FAILED: {', '.join(failed)}" if failed
-                                          else "all passed" if count else "none to pass"))
+    lines.append(f"group checks: {count}, " + (f"FAILED: {', '.join(failed)}" if failed
+                                                else "none failed" if count
+                                                else "none to pass"))
     warned = summary.get("warnings", [])
     if warned:
         lines.append(f"coupling and balance checks failed: {', '.join(warned)}")
+    if summary.get("unverified"):
+        lines.append(f"unverified (--strict fails on these): {', '.join(summary['unverified'])}")
     lines.append(f"status: {run.get('status', 'ok')}")
     return "\n".join(lines) + "\n"
 
@@ -92,6 +115,8 @@ def render_markdown(inputs: ReportInputs, found: list[Finding]) -> str:
         if rest:
             out += ["```text", error, "```", ""]
     out += [f"**Status:** {run.get('status', 'ok')}", ""]
+    if audit.get("summary"):
+        out += [f"**Audit:** {checks_line(audit['summary'])}", ""]
     out += [f"- {fact}" for fact in run_facts(run)] + [""]
     tables = audit_tables(audit)
     for key, title, note, empty in AUDIT_SECTIONS:

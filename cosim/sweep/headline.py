@@ -1,6 +1,7 @@
 """The headline figures of a finished run: what one row of a sweep's table holds.
 
-The audit's are generic: ``passed:<group>.<check>`` and
+The audit's are generic (each verdict a status: ``passed``, ``failed`` or
+``unverified``): ``passed:<group>.<check>`` and
 ``margin_J:<group>.<check>`` for every group check, ``residual_J:<bond>`` (the
 energy the coupling created [J]) and ``coupling_passed:<bond>`` (its coupling
 check) for every bond. A block type adds its own from its application's plugin
@@ -19,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from cosim.plugins import Registry
+from cosim.report.content import status
 
 #: Prefixes of the headline figures that are verdicts (True/False), not numbers.
 VERDICTS = ("passed:", "coupling_passed:")
@@ -105,12 +107,12 @@ def headline(result) -> dict:
     if audit is not None:
         for group, g in audit["groups"].items():
             for check, c in g["checks"].items():
-                row[f"passed:{group}.{check}"] = bool(c["passed"])
+                row[f"passed:{group}.{check}"] = status(c)
                 row[f"margin_J:{group}.{check}"] = float(c["margin_J"])
         for bond, b in audit["bonds"].items():
             row[f"residual_J:{bond}"] = float(b["residual_J"])
             if "checks" in b:
-                row[f"coupling_passed:{bond}"] = bool(b["checks"]["coupling"]["passed"])
+                row[f"coupling_passed:{bond}"] = status(b["checks"]["coupling"])
     of_type: dict[str, list[str]] = {}
     for block, kind in result.block_types.items():
         of_type.setdefault(kind, []).append(block)

@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from cosim.energy.evidence import FAILED
 from cosim.report import fmt
+from cosim.report.content import VERDICT_WORDS
 from cosim.report.figures import png_base64, report_figure
 from cosim.report.html import CSS
 from cosim.sweep.headline import VERDICTS, block_figures, headline_figures
@@ -91,7 +93,7 @@ def _failed_check(frame: pd.DataFrame, metric: str) -> np.ndarray:
     col = _check_of(metric)
     if col is None or col not in frame.columns:
         return np.zeros(len(frame), bool)
-    return (frame[col] == False).fillna(False).to_numpy(bool)
+    return (frame[col] == FAILED).fillna(False).to_numpy(bool)
 
 
 def _fig_line(frame: pd.DataFrame, axis: str, metric: str) -> str:
@@ -277,7 +279,8 @@ def _cell(column: str, value, finished: bool = True) -> tuple[str, str]:
     if column.startswith(VERDICTS):
         if value is pd.NA or value is None or (isinstance(value, float) and math.isnan(value)):
             return "n/a", ""
-        return ("PASS", "pass") if bool(value) else ("FAIL", "fail")
+        word = VERDICT_WORDS.get(str(value), str(value))
+        return word, {"PASS": "pass", "FAIL": "fail"}.get(word, "unverified")
     if isinstance(value, (float, int, np.floating, np.integer)) and not isinstance(value, bool):
         if column in ("point", "seed"):
             return str(int(value)), "num"

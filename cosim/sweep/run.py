@@ -145,8 +145,8 @@ def results_frame(points: list[Point], axes: list[str], outcomes: Mapping[int, d
     data["plan"] = pd.Series([str(o.get("plan", "")) if o else "" for o in got])
     for key in order:
         cells = [o.get(key) if o else None for o in got]
-        if key.startswith(VERDICTS):
-            data[key] = pd.Series(cells, dtype="boolean")
+        if key.startswith(VERDICTS):   # passed / failed / unverified
+            data[key] = pd.Series(cells, dtype="string")
         else:
             data[key] = pd.Series([math.nan if c is None else float(c) for c in cells],
                                   dtype="float64")

@@ -59,6 +59,17 @@
 
   <DefaultExperiment startTime="0" stopTime="5" stepSize="0.001"/>
 
+  <!-- What cosim's energy audit needs to know, so that any diagram using this FMU
+       gets it without YAML (cosim/fmu/energy_annotation.py): the flange's exact
+       port-power integral E_port, and a passive one-port. -->
+  <VendorAnnotations>
+    <Tool name="cosim">
+      <Energy stored="E_stored" dissipated="E_dissipated" passiveOnePort="true">
+        <PowerPort name="flange" kind="LinearMechanicalPort" effort="F" flow="v" energy="E_port"/>
+      </Energy>
+    </Tool>
+  </VendorAnnotations>
+
   <!-- Value references are unique across types (Real 0.., Integer 100.., Boolean 200..)
        and equal those of fmus/msd3; they index the arrays in sources/msd_model.c. -->
   <ModelVariables>

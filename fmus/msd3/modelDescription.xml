@@ -90,4 +90,13 @@
     <InitialUnknown valueReference="101" dependencies=""/>
     <InitialUnknown valueReference="201" dependencies="5"/>
   </ModelStructure>
+
+  <!-- What cosim's energy audit needs to know (cosim/fmu/energy_annotation.py). -->
+  <Annotations>
+    <Annotation type="cosim">
+      <Energy stored="E_stored" dissipated="E_dissipated" passiveOnePort="true">
+        <PowerPort name="flange" kind="LinearMechanicalPort" effort="F" flow="v" energy="E_port"/>
+      </Energy>
+    </Annotation>
+  </Annotations>
 </fmiModelDescription>

@@ -61,6 +61,20 @@
 
   <DefaultExperiment startTime="0" stopTime="5" stepSize="0.001"/>
 
+  <!-- What cosim's energy audit needs to know, so that any diagram using this FMU
+       gets it without YAML (cosim/fmu/energy_annotation.py): kinetic and friction
+       energy, and each port's exact power integral (RK4 inside the step). -->
+  <VendorAnnotations>
+    <Tool name="cosim">
+      <Energy stored="E_kinetic" dissipated="E_dissipated">
+        <PowerPort name="actuator" kind="AngularMechanicalPort" effort="tau_1 tau_2"
+                   flow="qd_1 qd_2" energy="E_actuator"/>
+        <PowerPort name="tip" kind="LinearMechanicalPort" effort="F_x F_y" flow="v_x v_y"
+                   energy="E_tip"/>
+      </Energy>
+    </Tool>
+  </VendorAnnotations>
+
   <!-- Value references are unique across types (Real 0.., Integer 100..); they index
        the arrays in sources/planar2link_model.c. Defaults: the master robot of
        Lee and Li, Section VI (/work/shared/PAPER_NOTES.md item 2).

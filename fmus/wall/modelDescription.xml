@@ -56,6 +56,17 @@
 
   <DefaultExperiment startTime="0" stopTime="1" stepSize="0.0005"/>
 
+  <!-- What cosim's energy audit needs to know, so that any diagram using this FMU
+       gets it without YAML (cosim/fmu/energy_annotation.py): a passive one-port
+       whose stored plus dissipated energy is what entered through its contact. -->
+  <VendorAnnotations>
+    <Tool name="cosim">
+      <Energy stored="E_stored" dissipated="E_dissipated" passiveOnePort="true">
+        <PowerPort name="contact" kind="LinearMechanicalPort" effort="F_x F_y" flow="v_x v_y"/>
+      </Energy>
+    </Tool>
+  </VendorAnnotations>
+
   <!-- Value references are unique across types (Real 0.., Integer 100..); they index
        the arrays in sources/wall_model.c. Defaults: the wall of
        diagrams/environments/wall_kelvin_voigt.yaml. No continuous states:

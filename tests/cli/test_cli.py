@@ -428,7 +428,8 @@ bonds:
     out = tmp_path / "run"
     assert main(["run", str(diagram), "--out", str(out), "--no-report"]) == 0
     text = capsys.readouterr().out
-    assert re.search(r"^bond  b  created [0-9.]+ J .*coupling FAIL  ECCO [0-9.e+-]+ %$", text,
+    assert re.search(r"^bond  b  created [0-9.]+ J .*coupling FAIL \(balance/balance\)  "
+                     r"ECCO [0-9.e+-]+ %$", text,
                      re.MULTILINE)
     assert re.search(r"^warning: bond b: the sampled coupling created .* cure: a smaller "
                      r"time.step", text, re.MULTILINE)

@@ -234,7 +234,7 @@ def test_discrete_controller_port_is_its_own_held_output_ledger(msd_path):
     # (a) Its port energy is its own ledger: -sum_k tau_k qd_k T (into the controller).
     ledger = -float(np.sum(tau[samples] * qd[samples])) * T
     port = a["ports"]["ctrl.drive"]
-    assert port["output"] == "held" and port["view"] == "meter"
+    assert port["output"] == "held" and port["view"] == "held"
     assert port["energy_J"] == pytest.approx(ledger, rel=1e-12, abs=0)
     # (b) The plant's exact view is the FMU's E_port; for a pure mass under a force held
     # over T it is the work force x displacement, sum_k tau_k (x_k+1 - x_k).
@@ -360,12 +360,13 @@ def test_compiled_and_python_loops_give_bit_identical_audits(algorithm):
      "ports: {flange: {kind: LinearMechanicalPort, effort: F, flow: v}}",
      "no stored-energy output"),
 ])
-def test_a_wrong_passive_one_port_declaration_is_a_diagram_error(msd_path, energy, ports, says):
+def test_a_wrong_passive_one_port_declaration_is_a_diagram_error(bare_msd_path, energy, ports,
+                                                                 says):
     text = f"""
 time: {{start: 0, stop: 0.01, step: 0.001}}
 blocks:
   plant:
-    fmu: {msd_path}
+    fmu: {bare_msd_path}
     parameters: {{m: 1.0, k: 100.0, c: 0.5, x0: 0.1}}
     energy: {energy}
     {ports}

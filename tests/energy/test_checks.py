@@ -60,7 +60,11 @@ def test_a_free_undamped_oscillator_is_lossless_within_its_coupling_energy_swing
     assert group["boundary"] == [] and group["final_supply_J"] == 0.0
     check = group["checks"]["lossless"]
     assert check["passed"] and check["violations"] == []
-    assert group["checks"]["passivity"]["passed"]
+    # Nothing crosses a closed group's boundary: its passivity check says nothing, and
+    # says so (while its lossless check is a real test of conservation).
+    passivity = group["checks"]["passivity"]
+    assert passivity["status"] == "unverified" and not passivity["passed"]
+    assert "no boundary port" in passivity["blind"] and check["status"] == "passed"
     k = int(np.flatnonzero(r.times == check["t_min_s"])[0])
     assert check["residual_J"] == pytest.approx(h / 2 * r["spring.F"][k] * r["mass.v"][k],
                                                 rel=1e-6)

@@ -120,6 +120,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     time_at, cursor = plan.time_at, loop.cursor
     n_steps = plan.n_steps
     events = list(plan.events)
+    event_work = []
     status, error = "ok", None
     n = checked = 0
     current = None
@@ -133,8 +134,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
             while events and events[0].step == n:
                 event = events.pop(0)
                 current = plan.slots[event.slot]
-                apply_event(plan, event)
-                current.output(time_at(n), current.u, current.x, current.p, current.y)
+                event_work.append(apply_event(plan, event, time_at(n)))
             current = None
             n_end = events[0].step if events else n_steps + 1
             cursor[0] = -1
@@ -165,7 +165,8 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     if bar is not None:
         bar.close(time_at(min(n, n_steps)))
     wall = _time.perf_counter() - wall0
-    result = Recording(plan, recorder, meter, status, error, wall, min(n, n_steps))
+    result = Recording(plan, recorder, meter, status, error, wall, min(n, n_steps),
+                       event_work)
     if loop.profile is not None:
         result.block_seconds = _time_shares(plan, loop.profile)
     return result

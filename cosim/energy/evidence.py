@@ -1,0 +1,107 @@
+"""What each audit verdict rests on, and when a verdict cannot be given.
+
+Every check of the audit carries ``evidence`` (what its figure was computed from)
+and a ``status``: ``passed``, ``failed`` or ``unverified``. A check is
+``unverified`` when its figure is blind by construction, so that a pass would say
+nothing:
+
+* a **coupling check** whose bond has a side seen only through its sampled meter
+  (view ``meter``) under Gauss-Seidel. There the two sides' sampled meters agree by
+  summation by parts whatever the coupling did, so the bond's created energy is
+  the sum of the sides' own views minus their meters: a metered side contributes
+  nothing, and the energy the hold creates on that side (a stiff wall's force held
+  half a step late) is invisible. The cure: give that side an own view (declare its
+  stored and dissipated energy so that it is a passive one-port, or an exact port
+  integral);
+* a **balance check** of a block with power ports that declares no stored energy:
+  nothing closes its balance;
+* a **group check** of a group with no boundary port: nothing enters or leaves it,
+  its supply is zero by construction (a check kind may say so itself, see
+  :mod:`cosim.energy.checks`).
+"""
+
+from __future__ import annotations
+
+PASSED, FAILED, UNVERIFIED = "passed", "failed", "unverified"
+STATUSES = (PASSED, FAILED, UNVERIFIED)
+
+#: The views that are a side's own account of its port energy (not only the meter).
+OWN_VIEWS = ("exact", "balance", "held")
+
+
+def status_of(passed: bool, blind: str | None = None) -> str:
+    """``unverified`` when there is a reason the check is blind, else passed / failed."""
+    if blind:
+        return UNVERIFIED
+    return PASSED if passed else FAILED
+
+
+def coupling_evidence(admittance: str, impedance: str, views: dict,
+                      algorithm: str) -> dict:
+    """The evidence of a bond's coupling check.
+
+    Parameters
+    ----------
+    admittance, impedance : str
+        The bond's ports (effort in, effort out).
+    views : dict
+        Port -> its block's own view (``exact``, ``balance``, ``held``, ``meter``).
+    algorithm : str
+        ``gauss-seidel``, ``jacobi`` or ``jacobi-plain``.
+
+    Returns
+    -------
+    dict
+        ``admittance`` / ``impedance`` (each ``{port, view}``), ``algorithm`` and
+        ``blind``: why the figure cannot see what the coupling created, with the
+        cure, or None.
+    """
+    metered = [p for p in (admittance, impedance) if views[p] not in OWN_VIEWS]
+    blind = None
+    if metered and algorithm == "gauss-seidel":
+        blind = (f"{' and '.join(metered)} {'is' if len(metered) == 1 else 'are'} seen only "
+                 "through the sampled meter, which under Gauss-Seidel agrees with the other "
+                 "side by summation by parts whatever the coupling did; cure: declare the "
+                 "block's stored and dissipated energy (a passive one-port) or an exact "
+                 "port integral (a port's energy output)")
+    return {"admittance": {"port": admittance, "view": views[admittance]},
+            "impedance": {"port": impedance, "view": views[impedance]},
+            "algorithm": algorithm, "blind": blind}
+
+
+def balance_blind(block: str) -> str:
+    """Why the balance of a block that declares no stored energy cannot be checked."""
+    return (f"block {block} declares no stored energy, so nothing closes its balance; "
+            "cure: declare its stored (and dissipated, supplied) energy outputs")
+
+
+def closed_group_blind(group: str) -> str:
+    """Why a passivity check of a group without boundary ports says nothing."""
+    return (f"group {group} has no boundary port (every port of its blocks is bonded "
+            "inside it): its supply is zero by construction and the check compares its "
+            "storage with nothing; cure: put the blocks that exchange energy with it "
+            "outside the group, or check it `lossless`")
+
+
+def summarize(entries: dict) -> dict:
+    """The audit's summary: the counts of each status over every check, and their names.
+
+    ``passed`` is True while no group check failed (what ``cosim run`` exits on);
+    ``strict_passed`` also requires every coupling and balance check to pass and
+    nothing to be unverified (``--strict``).
+    """
+    names = {status: [] for status in STATUSES}
+    group_failed = []
+    for kind in ("groups", "bonds", "blocks"):
+        for name, entry in entries[kind].items():
+            for check, result in entry.get("checks", {}).items():
+                label = f"{name}.{check}" if kind == "groups" else f"{kind}.{name}.{check}"
+                names[result["status"]].append(label)
+                if kind == "groups" and result["status"] == FAILED:
+                    group_failed.append(label)
+    warnings = [n for n in names[FAILED] if n not in group_failed]
+    return {"passed": not group_failed, "failed": group_failed,
+            "checks": sum(len(v["checks"]) for v in entries["groups"].values()),
+            "warnings": warnings, "unverified": names[UNVERIFIED],
+            "counts": {status: len(names[status]) for status in STATUSES},
+            "strict_passed": not names[FAILED] and not names[UNVERIFIED]}
