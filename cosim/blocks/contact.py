@@ -142,14 +142,20 @@ class Wall(Block):
 
 @register_block
 class FreeSpace(Block):
-    """No environment: the tip moves freely (zero force, a port for the audit)."""
+    """No environment: the tip moves freely (zero force, a port for the audit).
+
+    It stores and dissipates nothing, and says so (``E_stored`` = 0): a passive
+    one-port, so the audit sees that no energy crosses its bond.
+    """
 
     parameters = (Parameter("size", 2, kind="int", tunable=False),)
     # p is accepted (and not used) so that every environment has the same inputs.
     inputs = (Signal("p", "size", "m", description="tip position (not used)"),
               Signal("v", "size", "m/s"))
-    outputs = (Signal("F", "size", "N"),)
+    outputs = (Signal("F", "size", "N"), Signal("E_stored", 1, "J"))
     power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
+    stored_energy = "E_stored"
+    passive_one_port = True
 
     @staticmethod
     @kernel

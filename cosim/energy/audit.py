@@ -299,7 +299,9 @@ def _unclosed_block(ports: _Ports, block) -> dict:
     balance check that cannot be given."""
     energy_in = sum(float(ports.delivered(p)[-1]) for p in block.ports)
     blind = balance_blind(block.name)
-    return {"energy_in_J": energy_in, "through_J": sum(ports.through[p] for p in block.ports),
+    return {"energy_in_J": energy_in, "supplied_J": None, "event_work_J": None,
+            "stored_change_J": None, "dissipated_J": None, "balance_residual_J": None,
+            "through_J": sum(ports.through[p] for p in block.ports), "balance_fraction": None,
             "checks": {"balance": {"status": UNVERIFIED, "passed": False,
                                    "evidence": {"ports": {p: ports.spec[p].view
                                                           for p in block.ports},

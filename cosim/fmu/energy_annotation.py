@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import BlockConfigError, FmuError
+from cosim.ports import PORT_KINDS
 
 #: The ``energy:`` keys of a block and the attributes of ``<Energy>`` that carry them.
 ENERGY_ATTRIBUTES = {"stored": "stored", "dissipated": "dissipated", "supplied": "supplied",
@@ -175,6 +176,8 @@ def merge_energy(energy: dict, ports: dict | None, vectors: dict,
             declared_name, declared = match
             for field_name in ("kind", "energy"):
                 mine, theirs = port.get(field_name), declared.get(field_name)
+                if field_name == "kind" and mine not in PORT_KINDS:
+                    continue   # an unknown kind: the plan says so, with a did-you-mean
                 if mine is not None and theirs is not None and mine != theirs:
                     raise BlockConfigError(
                         f"port '{name}' has {field_name} {mine!r} here, but {fmu} declares "

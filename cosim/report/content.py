@@ -167,8 +167,8 @@ def audit_tables(audit: dict) -> dict:
                       f"{correction['method']}: {fmt(correction['correction_J'])}"
                       if correction else "zoh",
                       verdict(c or None)])
-    blocks = [[name, fmt(b["energy_in_J"]), fmt(b.get("supplied_J", 0.0)),
-               fmt(b.get("event_work_J", 0.0)), fmt(b.get("stored_change_J")),
+    blocks = [[name, fmt(b["energy_in_J"]), fmt(b.get("supplied_J")),
+               fmt(b.get("event_work_J")), fmt(b.get("stored_change_J")),
                fmt(b.get("dissipated_J")), fmt(b.get("balance_residual_J")),
                fmt(b.get("balance_fraction")),
                verdict(b.get("checks", {}).get("balance"))]

@@ -255,8 +255,11 @@ def test_pvfc_is_switched_off_for_the_returns_and_the_audit_passes(pvfc):
     assert audit["summary"]["passed"]           # the passivity checks (3) and (4)
     for group in ("teleoperator", "controller"):
         assert audit["groups"][group]["checks"]["passivity"]["margin_J"] > 0.0
-    # The hand bond closes and both plants balance (the control bonds' coupling, the
-    # 500 Hz torques held over the plant steps, is a warning: experiments/README.md).
-    assert audit["bonds"]["hand"]["checks"]["coupling"]["passed"]
+    # Both plants balance (the control bonds' coupling, the 500 Hz torques held over the
+    # plant steps, is a warning: experiments/README.md). The hand bond cannot be
+    # judged: the active human declares no energy of its own, so under Gauss-Seidel
+    # its side is only the sampled meter, and the audit says so instead of passing it.
+    hand = audit["bonds"]["hand"]["checks"]["coupling"]
+    assert hand["status"] == "unverified" and "human.hand" in hand["evidence"]["blind"]
     for block in ("master", "slave"):
         assert audit["blocks"][block]["checks"]["balance"]["passed"]

@@ -79,11 +79,12 @@ def test_teleop_reports_have_the_papers_panels(teleop, teleop_reports):
     for caption in ("Joint angles", "Coordination error", "Tip forces", "Flywheel energies",
                     "Energy inflow"):
         assert f"<figcaption>{caption} (controller)</figcaption>" in page
-    verdicts = [c["passed"] for g in audit["groups"].values() for c in g["checks"].values()]
-    verdicts += [c["passed"] for kind in ("bonds", "blocks") for v in audit[kind].values()
-                 for c in v["checks"].values()]
-    assert page.count('<td class="pass">PASS</td>') == sum(verdicts)
-    assert page.count('<td class="fail">FAIL</td>') == len(verdicts) - sum(verdicts)
+    statuses = [c["status"] for kind in ("groups", "bonds", "blocks")
+                for v in audit[kind].values() for c in v["checks"].values()]
+    assert page.count('<td class="pass">PASS</td>') == statuses.count("passed")
+    assert page.count('<td class="fail">FAIL</td>') == statuses.count("failed")
+    assert page.count('<td class="unverified">UNVERIFIED</td>') == \
+        statuses.count("unverified") > 0
     md = md_path.read_text()
     for row in ("| teleoperator | passivity | PASS |", "| controller | passivity | PASS |",
                 "| bare_controller | passivity | FAIL |"):
@@ -110,7 +111,8 @@ def test_summary_text_lists_every_check_port_bond_and_block(teleop):
     for group, g in audit["groups"].items():
         for check, c in g["checks"].items():
             line = next(l for l in text.splitlines() if l.startswith(f"check {group}.{check} "))
-            assert ("PASS" if c["passed"] else "FAIL") in line
+            assert {"passed": "PASS", "failed": "FAIL",
+                    "unverified": "UNVERIFIED"}[c["status"]] in line
             assert f"margin {fmt(c['margin_J'])} J" in line
             assert f"t = {fmt(c['t_min_s'])} s" in line
             assert f"{len(c['violations'])} violation interval" in line
@@ -123,11 +125,16 @@ def test_summary_text_lists_every_check_port_bond_and_block(teleop):
         line = next(l for l in text.splitlines() if l.startswith(f"bond  {name} "))
         assert f"created {fmt(bond['residual_J'])} J" in line
         assert f"{fmt(100 * coupling['fraction_of_net'])} % of net" in line
-        assert ("PASS" if coupling["passed"] else "FAIL") in line
-        if not coupling["passed"]:   # a failed coupling check is a warning with its cure
+        assert {"passed": "PASS", "failed": "FAIL",
+                "unverified": "UNVERIFIED"}[coupling["status"]] in line
+        if not coupling["passed"]:   # a failed or unverified check: a warning with its cure
             assert any(l.startswith(f"warning: bond {name}:") and "cure:" in l
                        for l in text.splitlines())
     for name, block in audit["blocks"].items():
+        if block.get("balance_residual_J") is None:   # no stored energy declared
+            assert block["checks"]["balance"]["status"] == "unverified"
+            assert f"warning: block {name}: the balance check is unverified" in text
+            continue
         assert f"balance residual {fmt(block['balance_residual_J'])} J" in text
     assert "FAILED: bare_controller.passivity" in text
     assert text.splitlines()[-1] == "status: ok" and "INCOMPLETE" not in text
