@@ -6,13 +6,16 @@ and a ``status``: ``passed``, ``failed`` or ``unverified``. A check is
 nothing:
 
 * a **coupling check** whose bond has a side seen only through its sampled meter
-  (view ``meter``) under Gauss-Seidel. There the two sides' sampled meters agree by
+  (view ``meter``). Under Gauss-Seidel the two sides' sampled meters agree by
   summation by parts whatever the coupling did, so the bond's created energy is
   the sum of the sides' own views minus their meters: a metered side contributes
   nothing, and the energy the hold creates on that side (a stiff wall's force held
-  half a step late) is invisible. The cure: give that side an own view (declare its
-  stored and dissipated energy so that it is a passive one-port, or an exact port
-  integral);
+  half a step late) is invisible. Under Jacobi the meters do not telescope, but a
+  metered side's figure is no measurement either: on generated spring-mass bonds
+  (tests/energy/audit_harness.py) it ran from -2.5 to 1.0 times the reference,
+  wrong even in sign, and passed bonds that created up to 1.2 x the tolerance.
+  The cure: give that side an own view (declare its stored and dissipated energy
+  so that it is a passive one-port, or an exact port integral);
 * a **balance check** of a block with power ports that declares no stored energy:
   nothing closes its balance;
 * a **group check** of a group with no boundary port: nothing enters or leaves it,
@@ -58,12 +61,15 @@ def coupling_evidence(admittance: str, impedance: str, views: dict,
     """
     metered = [p for p in (admittance, impedance) if views[p] not in OWN_VIEWS]
     blind = None
-    if metered and algorithm == "gauss-seidel":
+    if metered:
+        why = ("which under Gauss-Seidel agrees with the other side by summation by parts "
+               "whatever the coupling did" if algorithm == "gauss-seidel" else
+               "which does not measure the energy the block received (under Jacobi it can "
+               "be wrong even in sign)")
         blind = (f"{' and '.join(metered)} {'is' if len(metered) == 1 else 'are'} seen only "
-                 "through the sampled meter, which under Gauss-Seidel agrees with the other "
-                 "side by summation by parts whatever the coupling did; cure: declare the "
-                 "block's stored and dissipated energy (a passive one-port) or an exact "
-                 "port integral (a port's energy output)")
+                 f"through the sampled meter, {why}; cure: declare the block's stored and "
+                 "dissipated energy (a passive one-port) or an exact port integral (a "
+                 "port's energy output)")
     return {"admittance": {"port": admittance, "view": views[admittance]},
             "impedance": {"port": impedance, "view": views[impedance]},
             "algorithm": algorithm, "blind": blind}

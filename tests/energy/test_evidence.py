@@ -108,13 +108,15 @@ def test_a_wall_fmu_the_audit_cannot_see_into_is_unverified_not_passed(bare_wall
     assert "passive one-port" in check["evidence"]["blind"]      # the cure
 
 
-def test_the_same_bond_under_jacobi_is_checked_on_its_meters(bare_wall):
-    """Under Jacobi the sampled meters do not telescope: their mismatch is evidence."""
+def test_a_metered_side_is_unverified_under_jacobi_too(bare_wall):
+    """Under Jacobi the sampled meters do not telescope, but a metered side's figure is
+    still no measurement of what the block received: no verdict."""
     bond = contact(f"{{fmu: {bare_wall}, vectors: {{p: [p_x, p_y], v: [v_x, v_y], "
                    "F: [F_x, F_y]}, ports: {contact: {kind: LinearMechanicalPort, "
                    "effort: F, flow: v}}}", overrides={"algorithm": "jacobi"})
-    assert bond["checks"]["coupling"]["evidence"]["algorithm"] == "jacobi"
-    assert bond["checks"]["coupling"]["status"] in ("passed", "failed")
+    check = bond["checks"]["coupling"]
+    assert check["evidence"]["algorithm"] == "jacobi"
+    assert check["status"] == "unverified" and "wrong even in sign" in check["evidence"]["blind"]
 
 
 # ------------------------------------------------------------------ 2. an event's work
