@@ -50,7 +50,54 @@ class Mass2D(Block):
 
 
 
-cosim.register_block(Mass2D)
+class LineWall(Block):
+    """A memoryless one-sided wall at x = 0 on a line: in contact while x > 0.
+
+    The force on the body is F = -(k x + c v) while the position input x [m] is
+    > 0, else 0 (feedthrough on x and v). E_stored = k x^2 / 2 [J] in contact;
+    E_dissipated [J] integrates c v^2 h with the velocity held over the update, in
+    contact only. No state but the dissipation, so its only storage is what its
+    input x says: a passive one-port. A stiff wall held half a step late by the
+    body acts as a negative damping k h / 2 [N s/m]: the coupling creates about
+    (k h / 2) integral v^2 dt (tests/energy/test_audit_truth.py,
+    tests/energy/audit_harness.py).
+    """
+
+    type_name = "test.LineWall"
+    parameters = (Parameter("k", 3.3e4, "N/m", "stiffness"),
+                  Parameter("c", 60.0, "N.s/m", "damping"))
+    inputs = (Signal("x", 1, "m", default=0.0, description="penetration, > 0 in contact"),
+              Signal("v", 1, "m/s", default=0.0, description="velocity of the body"))
+    outputs = (Signal("F", 1, "N", feedthrough=("x", "v"),
+                      description="force the wall applies to the body"),
+               Signal("E_stored", 1, "J", feedthrough=("x",)),
+               Signal("E_dissipated", 1, "J"))
+    power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
+    stored_energy = "E_stored"
+    dissipated_energy = "E_dissipated"
+    passive_one_port = True
+
+    def num_states(self):
+        return 1  # dissipated energy [J]
+
+    @staticmethod
+    def output(t, u, x, p, y):
+        if u[0] > 0.0:
+            y[0] = -(p[0] * u[0] + p[1] * u[1])
+            y[1] = 0.5 * p[0] * u[0] * u[0]
+        else:
+            y[0] = 0.0
+            y[1] = 0.0
+        y[2] = x[0]
+
+    @staticmethod
+    def update(t, h, u, x, p):
+        if u[0] > 0.0:
+            x[0] += p[1] * u[1] * u[1] * h
+
+
+for _cls in (Mass2D, LineWall):
+    cosim.register_block(_cls)
 
 
 def without_energy_annotation(source_fmu, into) -> "Path":

@@ -29,7 +29,7 @@ from cosim.engine.observers import make_observers
 from cosim.engine.passes import plan_passes
 from cosim.engine.plan import Plan
 from cosim.engine.runtime import (
-    CHECK_EVERY, ProgressBar, apply_event, check_finite, drop_non_finite, stopped_by,
+    CHECK_EVERY, ProgressBar, apply_events, check_finite, drop_non_finite, stopped_by,
 )
 from cosim.errors import NonFiniteFound
 from cosim.result import Recording
@@ -98,11 +98,13 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
         while True:
             t = start + n * step
             at = n
-            while n == next_event:
-                event = events.pop(0)
-                current = plan.slots[event.slot]
+            if n == next_event:
+                due = []
+                while events and events[0].step == n:
+                    due.append(events.pop(0))
+                current = plan.slots[due[0].slot]
                 # The change shows from t_n on, also where the output pass would skip it.
-                event_work.append(apply_event(plan, event, t))
+                event_work += apply_events(plan, due, n, t, passes)
                 next_event = events[0].step if events else -1
             for sl, ratio, gathers, computes in entries:
                 if ratio != 1 and n % ratio:

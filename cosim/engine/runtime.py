@@ -26,6 +26,30 @@ from cosim.result import Recording
 CHECK_EVERY = 8192
 
 
+def apply_events(plan, due: list, n: int, t: float, passes) -> list[dict]:
+    """Apply the timed events ``due`` at base step ``n`` (time ``t`` [s]); the work each
+    did (:func:`apply_event`), in order.
+
+    Where an event's block declares its stored energy, the work is measured at the
+    state and inputs of t_n: the output pass of step n runs first (``passes``:
+    :func:`cosim.engine.passes.plan_passes`), so that a block whose storage depends
+    on its inputs (a memoryless wall's k d(p)^2 / 2) sees the positions the event
+    meets, not those it sampled a step earlier. The loop's own output pass then runs
+    as always: outputs are functions of state and inputs, so running it twice changes
+    nothing but the measurement.
+    """
+    if any(e.stored is not None for e in due):
+        for i, ratio, gathers, computes in (passes.first if n == 0 else passes.output):
+            if ratio != 1 and n % ratio:
+                continue
+            slot = plan.slots[i]
+            if gathers:
+                slot.gather(plan.s)
+            if computes or n == 0:
+                slot.output(t, slot.u, slot.x, slot.p, slot.y)
+    return [apply_event(plan, event, t) for event in due]
+
+
 def apply_event(plan, event, t: float) -> dict:
     """Set the parameter or the input a timed event names, at ``t`` [s], and measure
     the work it did on the block.

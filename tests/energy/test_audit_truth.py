@@ -13,50 +13,11 @@ import pytest
 import cosim
 from cosim import Block, Parameter, PowerPortDecl, Signal
 
+from tests.support import LineWall  # registers type test.LineWall
+
 K_WALL = 3.3e4   # N/m
 C_WALL = 60.0    # N s/m
 V_IN = 0.5       # m/s, into the wall
-
-
-class LineWall(Block):
-    """A memoryless one-sided wall at x = 0 on a line: in contact while x > 0.
-
-    F = -(k x + c v) on the body while x > 0, else 0 (feedthrough on x and v);
-    E_stored = k x^2 / 2 in contact; E_dissipated integrates c v^2 h with the
-    velocity held over the update, in contact only. No state but the dissipation,
-    so its only storage is what its input x says: a passive one-port.
-    """
-
-    type_name = "test.LineWall"
-    parameters = (Parameter("k", K_WALL, "N/m"), Parameter("c", C_WALL, "N.s/m"))
-    inputs = (Signal("x", 1, "m", default=0.0, description="penetration, > 0 in contact"),
-              Signal("v", 1, "m/s", default=0.0))
-    outputs = (Signal("F", 1, "N", feedthrough=("x", "v"),
-                      description="force the wall applies to the body"),
-               Signal("E_stored", 1, "J", feedthrough=("x",)),
-               Signal("E_dissipated", 1, "J"))
-    power_ports = (PowerPortDecl("contact", "LinearMechanicalPort", effort="F", flow="v"),)
-    stored_energy = "E_stored"
-    dissipated_energy = "E_dissipated"
-    passive_one_port = True
-
-    def num_states(self):
-        return 1  # dissipated energy [J]
-
-    @staticmethod
-    def output(t, u, x, p, y):
-        if u[0] > 0.0:
-            y[0] = -(p[0] * u[0] + p[1] * u[1])
-            y[1] = 0.5 * p[0] * u[0] * u[0]
-        else:
-            y[0] = 0.0
-            y[1] = 0.0
-        y[2] = x[0]
-
-    @staticmethod
-    def update(t, h, u, x, p):
-        if u[0] > 0.0:
-            x[0] += p[1] * u[1] * u[1] * h
 
 
 class DiscretePD(Block):
@@ -91,7 +52,7 @@ class PassiveWithoutStorage(LineWall):
     stored_energy = None
 
 
-for _cls in (LineWall, DiscretePD, PassiveWithoutStorage):
+for _cls in (DiscretePD, PassiveWithoutStorage):
     cosim.register_block(_cls)
 
 

@@ -19,8 +19,9 @@ from cosim.engine.compiled.cache import load_loop
 from cosim.engine.compiled.codegen import generate
 from cosim.engine.compiled.fmi_calls import FUNCTIONS
 from cosim.engine.observers import make_observers
+from cosim.engine.passes import plan_passes
 from cosim.engine.runtime import (
-    CHECK_EVERY, ProgressBar, apply_event, check_finite, drop_non_finite, stopped_by,
+    CHECK_EVERY, ProgressBar, apply_events, check_finite, drop_non_finite, stopped_by,
 )
 from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable
 from cosim.notices import if_slow
@@ -121,6 +122,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     n_steps = plan.n_steps
     events = list(plan.events)
     event_work = []
+    passes = plan_passes(plan) if events else None
     status, error = "ok", None
     n = checked = 0
     current = None
@@ -131,10 +133,12 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
             current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
         current = None
         while True:
-            while events and events[0].step == n:
-                event = events.pop(0)
-                current = plan.slots[event.slot]
-                event_work.append(apply_event(plan, event, time_at(n)))
+            if events and events[0].step == n:
+                due = []
+                while events and events[0].step == n:
+                    due.append(events.pop(0))
+                current = plan.slots[due[0].slot]
+                event_work += apply_events(plan, due, n, time_at(n), passes)
             current = None
             n_end = events[0].step if events else n_steps + 1
             cursor[0] = -1
