@@ -16,8 +16,14 @@ model of M1, M2 (model error is a parameter):
 * inertia scaling (49) with eta;
 * the passive implementation (56)-(69) with region C (76) and, on request,
   flywheel initialisation by (75) and (78), as exact per-sample ledgers
-  (:mod:`cosim.teleop.flywheel`); ``flywheel: euler`` is the literal explicit
-  Euler update, for comparison only.
+  (:mod:`cosim.teleop.flywheel`). ``flywheel: delivered`` (the default) charges
+  each flywheel with the energy its held torque really delivered to the plants,
+  rho tau_k . (q1(t_k+1) - q1(t_k)) + tau_k . (q2(t_k+1) - q2(t_k)), settled at the
+  next sample, and commits a torque only as far as its flywheel can pay the most
+  that one interval can cost (:func:`interval_bound`); ``flywheel: ledger`` charges
+  the sampled power T tau_k . qd_k (passive in its own ledger only, kept for the
+  comparison); ``flywheel: euler`` is the literal explicit Euler update, for
+  comparison only.
 
 Each part switches off with one parameter, so ablations are one line.
 """
@@ -158,8 +164,10 @@ P_SLAVE_REGION_STIFFNESS = LAYOUT.add("slave_region_stiffness", tunable=True)
 P_FEEDFORWARD_ON = LAYOUT.add("feedforward_on", tunable=True)
 P_INERTIA_SCALING_ON = LAYOUT.add("inertia_scaling_on", tunable=True)
 P_PASSIVE_ON = LAYOUT.add("passive_on", tunable=True)
-P_FLYWHEEL_EULER = LAYOUT.add(   # 1: the parameter flywheel is "euler", 0: "ledger"
-    "flywheel_euler", derive=lambda params, step: 1.0 if params["flywheel"] == "euler" else 0.0)
+#: How the flywheels are charged (the parameter ``flywheel``), as the number packed.
+FLYWHEEL_MODES = {"delivered": 0.0, "ledger": 1.0, "euler": 2.0}
+P_FLYWHEEL_MODE = LAYOUT.add(
+    "flywheel_mode", derive=lambda params, step: FLYWHEEL_MODES[params["flywheel"]])
 P_FLYWHEEL_INERTIA_LOCKED, P_FLYWHEEL_INERTIA_SHAPE = LAYOUT.add("flywheel_inertia",
                                                                  "locked", "shape")
 P_F_O = LAYOUT.add("f_o", tunable=True)
@@ -171,6 +179,7 @@ P_ALPHA_SCALE_1, P_ALPHA_SCALE_2 = LAYOUT.add("alpha_scale", "1", "2")
 P_ALPHA_OFFSET_1, P_ALPHA_OFFSET_2 = LAYOUT.add("alpha_offset", "1", "2")
 P_INIT_THEOREM2 = LAYOUT.add("init_theorem2")
 P_E_L_BOUND = LAYOUT.add("E_L_bound")
+P_ACCEL_BOUND_MASTER, P_ACCEL_BOUND_SLAVE = LAYOUT.add("accel_bound", "master", "slave")
 P_PERIOD = LAYOUT.add("period", derive=lambda params, step: step)  # the block's step [s]
 #: Element name -> offset, for every element of the vector.
 P = LAYOUT.offsets()
@@ -178,9 +187,15 @@ P = LAYOUT.offsets()
 #: State layout, the ledger as committed after the last sample: E_L, E_E, E_P [J];
 #: x_L, x_E [rad/s] (flywheel speeds, used by the Euler option);
 #: started (0 until the first sample has set E_P = kappa_c,1(0) and, if asked, the
-#: flywheel energies of Theorem 2 from the measured initial state).
-N_TANK = 6
-L_EL, L_EE, L_EP, L_XL, L_XE, L_STARTED = range(N_TANK)
+#: flywheel energies of Theorem 2 from the measured initial state);
+#: what the delivered ledger settles at the next sample: the joint positions sampled
+#: (q1, q2), the joint torques committed (T1, T2) and the sampled supply its tanks were
+#: charged with; the damping energy the shape flywheel did not recapture, D_c
+#: (rho-weighted) [J]; and the energy into the controller through its master and
+#: slave ports, as it accounts it [J].
+N_TANK = 18
+L_EL, L_EE, L_EP, L_XL, L_XE, L_STARTED = range(6)
+L_Q, L_TAU, L_SAMPLED, L_DISSIPATED, L_PORT_MASTER, L_PORT_SLAVE = 6, 10, 14, 15, 16, 17
 
 #: dV_L/dt of the guidance field by a central difference over this time [s].
 DT_PROBE = 1e-6
@@ -227,6 +242,41 @@ def guidance_torque(q1, q2a, qd1, qd2a, v_L, M_L, C_L, p):
     V_dot = ((ahead[0] - behind[0]) / (2.0 * DT_PROBE),
              (ahead[1] - behind[1]) / (2.0 * DT_PROBE))
     return pvfc_entries(V, V_dot, v_L, M_L, C_L, float(p[P_E_V]), float(p[P_SIGMA]))
+
+
+@kernel
+def joint_pair(rho, phi, A1, A2, T_L, T_E):
+    """The joint torques (T1, T2) [N m] of locked and shape torques, with the slave's in
+    its own joints (undoing the kinematic scaling): four numbers."""
+    T1, T2a = joint_torques(rho, phi, T_L, T_E)
+    return T1[0], T1[1], A1 * T2a[0], A2 * T2a[1]
+
+
+@kernel
+def delivered(rho, tau, dq1, dq2):
+    """The energy held joint torques ``tau`` (T1, T2) delivered while the joints moved by
+    dq1, dq2 [rad]: rho T1 . dq1 + T2 . dq2 [J] (exact under a zero-order hold)."""
+    return rho * (tau[0] * dq1[0] + tau[1] * dq1[1]) + tau[2] * dq2[0] + tau[3] * dq2[1]
+
+
+@kernel
+def interval_bound(rho, tau, qd1, qd2, a1, a2, T):
+    """The most held torques ``tau`` can deliver over the next period T [J], beyond what
+    they deliver at the sampled velocities (rho T1 . qd1 + T2 . qd2) T.
+
+    Over [t_k, t_k + T] a joint moves by qd_k T plus at most a T^2 / 2 where a [rad/s^2]
+    bounds its acceleration (master a1, slave a2), so the delivered energy exceeds the
+    sampled estimate by at most this much.
+    """
+    half = 0.5 * T * T
+    return (rho * a1 * (abs(tau[0]) + abs(tau[1])) + a2 * (abs(tau[2]) + abs(tau[3]))) * half
+
+
+@kernel
+def stored_torques(tanks, at):
+    """The four joint torques the state holds from offset ``at``."""
+    return (float(tanks[at]), float(tanks[at + 1]), float(tanks[at + 2]),
+            float(tanks[at + 3]))
 
 
 @kernel
@@ -326,6 +376,9 @@ def control_sample(u, tanks, p, T, y):
     damping = qEd_Kv_qEd * T
     E_L, E_E, E_P = float(tanks[L_EL]), float(tanks[L_EE]), float(tanks[L_EP])
     x_L, x_E, started = float(tanks[L_XL]), float(tanks[L_XE]), float(tanks[L_STARTED])
+    dissipated = float(tanks[L_DISSIPATED])
+    port_m, port_s = float(tanks[L_PORT_MASTER]), float(tanks[L_PORT_SLAVE])
+    mode = float(p[P_FLYWHEEL_MODE])   # 0 delivered, 1 ledger, 2 euler
     f_o = float(p[P_F_O])
     M_fL, M_fE = float(p[P_FLYWHEEL_INERTIA_LOCKED]), float(p[P_FLYWHEEL_INERTIA_SHAPE])
     # Region C (76) with the Lyapunov function (31).
@@ -342,15 +395,39 @@ def control_sample(u, tanks, p, T, y):
             E_L = 1.01 * (0.5 * M_fL * f_o * f_o + abs(1.0 - eta) * float(p[P_E_L_BOUND]))
             E_E = 1.01 * (0.5 * M_fE * f_o * f_o + region * sqrt_V)
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
+    elif mode == 0.0:
+        # Settle the last period: what the held torques delivered while the joints moved
+        # from the last sample to this one (exact under the zero-order hold), beyond
+        # the sampled supply its tanks were charged with when they were committed.
+        dq1 = (q1[0] - float(tanks[L_Q]), q1[1] - float(tanks[L_Q + 1]))
+        dq2 = (q2[0] - float(tanks[L_Q + 2]), q2[1] - float(tanks[L_Q + 3]))
+        tau = stored_torques(tanks, L_TAU)
+        excess = delivered(rho, tau, dq1, dq2) - float(tanks[L_SAMPLED])
+        E_E, E_P, E_L = flywheel.pay(excess, E_E, E_P, E_L)
+        port_m = port_m - (tau[0] * dq1[0] + tau[1] * dq1[1])
+        port_s = port_s - (tau[2] * dq2[0] + tau[3] * dq2[1])
+        x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
     in_C = E_E - 0.5 * M_fE * f_o * f_o > region * sqrt_V
     if y is not None:  # the outputs show the storage at this sample, before its action
         y[4], y[5], y[6], y[7] = E_L, E_E, E_P, E_L + E_E + E_P
+        y[18], y[19], y[20] = port_m, port_s, dissipated
+        y[21] = (-E_L if 0.0 > E_L else 0.0) + (-E_E if 0.0 > E_E else 0.0) \
+            + (-E_P if 0.0 > E_P else 0.0)
+    # The unfunded actions: decoupling (28) and PVFC (44), zero supply at the sample
+    # (skew), and the D-action, which takes energy; s_X is what the first two supply.
+    if p[P_PVFC_ON] != 0.0:
+        G = guidance_torque(q1, q2a, qd1, qd2a, vL, M_L, C_L, p)
+        T_L = (T_L[0] + G[0], T_L[1] + G[1])
+    s_X = (dot(T_L, vL) + dot(T_E, qEd)) * T + damping
+    c_U = 1.0
     if p[P_PASSIVE_ON] == 0.0:        # ablation: every action in full, tanks only tallied
         c_L = c_E = c_P = 1.0
         xg_L = xg_E = 1.0
         pt = 1.0
         E_L, E_E, E_P = E_L - s_L, E_E + damping - s_E, E_P - s_P
-    elif p[P_FLYWHEEL_EULER] != 0.0:  # the literal explicit-Euler flywheels (not passive)
+        if mode == 0.0:
+            E_E = E_E - s_X
+    elif mode == 2.0:  # the literal explicit-Euler flywheels (not passive)
         pt = 1.0 if (in_C and x_E != 0.0) else 0.0
         xg_L, xg_E = flywheel.x_g(x_L, f_o), flywheel.x_g(x_E, f_o)
         c_L, c_E, c_P = x_L * flywheel.g(x_L, f_o), pt, 1.0
@@ -362,41 +439,66 @@ def control_sample(u, tanks, p, T, y):
         x_E = flywheel.euler_speed(x_E, Tf_E, M_fE, T)
         E_L, E_E = 0.5 * M_fL * x_L * x_L, 0.5 * M_fE * x_E * x_E
         E_P = E_P - s_P
-    else:                             # exact ledgers
+    else:              # exact ledgers of the sampled supply (and, delivered, a reserve)
         xg_L = flywheel.x_g(flywheel.speed(E_L, M_fL), f_o)
         xg_E = flywheel.x_g(flywheel.speed(E_E, M_fE), f_o)
         pt = 1.0 if in_C else 0.0
         c_L = flywheel.fund(xg_L, s_L, E_L)
-        recapture = xg_E * damping
-        c_E = flywheel.fund(pt, s_E, E_E + recapture)
+        recaptured = xg_E * damping
+        c_E = flywheel.fund(pt, s_E, E_E + recaptured)
         c_P = flywheel.fund(1.0, s_P, E_P)
+        if mode == 0.0:
+            # What the period can deliver beyond its sampled supply is settled at the next
+            # sample, from the storage: all actions share what the storage can guarantee.
+            aM, aS = float(p[P_ACCEL_BOUND_MASTER]), float(p[P_ACCEL_BOUND_SLAVE])
+            no_torque = (0.0, 0.0)
+            beyond = (interval_bound(rho, joint_pair(rho, phi, A1, A2, T_L, T_E),
+                                     qd1, qd2, aM, aS, T)
+                      + c_L * interval_bound(rho, joint_pair(rho, phi, A1, A2, T0_L, no_torque),
+                                             qd1, qd2, aM, aS, T)
+                      + c_E * interval_bound(rho, joint_pair(rho, phi, A1, A2, no_torque,
+                                                             T_ff_E), qd1, qd2, aM, aS, T)
+                      + c_P * interval_bound(rho, joint_pair(rho, phi, A1, A2, T_coord_L,
+                                                             T_coord_E), qd1, qd2, aM, aS, T))
+            spent = c_L * s_L + c_E * s_E + c_P * s_P + s_X - recaptured
+            c_U = flywheel.fund(1.0, beyond + spent, E_L + E_E + E_P)
+            if c_U < 1.0:   # every action alike, so that no tank pays more than before
+                c_L, c_E, c_P, recaptured = c_U * c_L, c_U * c_E, c_U * c_P, c_U * recaptured
+            E_E = E_E - c_U * s_X
+            dissipated = dissipated + c_U * damping - recaptured
         E_L = E_L - c_L * s_L
-        E_E = E_E + recapture - c_E * s_E
+        E_E = E_E + recaptured - c_E * s_E
         E_P = E_P - c_P * s_P
         x_L, x_E = flywheel.speed(E_L, M_fL), flywheel.speed(E_E, M_fE)
+    if c_U != 1.0:
+        T_L = (c_U * T_L[0], c_U * T_L[1])
+        T_E = (c_U * T_E[0], c_U * T_E[1])
+    T_L = (T_L[0] + c_P * T_coord_L[0] + c_L * T0_L[0],
+           T_L[1] + c_P * T_coord_L[1] + c_L * T0_L[1])
+    T_E = (T_E[0] + c_P * T_coord_E[0] + c_E * T_ff_E[0],
+           T_E[1] + c_P * T_coord_E[1] + c_E * T_ff_E[1])
+    T1, T2a = joint_torques(rho, phi, T_L, T_E)
+    T2 = (A1 * T2a[0], A2 * T2a[1])
+    sampled = (rho * dot(T1, qd1) + dot(T2, qd2)) * T
+    if mode != 0.0:    # its account of each port: the held torque at the sampled velocity
+        port_m = port_m - dot(T1, qd1) * T
+        port_s = port_s - dot(T2, qd2) * T
     if y is not None:
-        if p[P_PVFC_ON] != 0.0:
-            G = guidance_torque(q1, q2a, qd1, qd2a, vL, M_L, C_L, p)
-            T_L = (T_L[0] + G[0], T_L[1] + G[1])
-        T_L = (T_L[0] + c_P * T_coord_L[0] + c_L * T0_L[0],
-               T_L[1] + c_P * T_coord_L[1] + c_L * T0_L[1])
-        T_E = (T_E[0] + c_P * T_coord_E[0] + c_E * T_ff_E[0],
-               T_E[1] + c_P * T_coord_E[1] + c_E * T_ff_E[1])
-        T1, T2a = joint_torques(rho, phi, T_L, T_E)
-        T2 = (A1 * T2a[0], A2 * T2a[1])
         y[0], y[1], y[2], y[3] = T1[0], T1[1], T2[0], T2[1]
         y[8] = kappa_c1
         y[9] = rho * dot(T1, qd1) + dot(T2, qd2)
         y[10], y[11], y[12], y[13] = pt, xg_L, xg_E, c_P
         y[14], y[15] = qE[0], qE[1]
         y[16], y[17] = vL[0], vL[1]
-    return E_L, E_E, E_P, x_L, x_E, 1.0
+    return (E_L, E_E, E_P, x_L, x_E, 1.0, q1[0], q1[1], q2[0], q2[1],
+            T1[0], T1[1], T2[0], T2[1], sampled, dissipated, port_m, port_s)
 
 
 @kernel
 def store_tanks(after, x):
     """Write the state ``after`` (a tuple in the order of the ``L_*`` offsets) into ``x``."""
-    x[L_EL], x[L_EE], x[L_EP], x[L_XL], x[L_XE], x[L_STARTED] = after
+    for i in range(N_TANK):
+        x[i] = after[i]
 
 
 @kernel
@@ -440,8 +542,13 @@ class LeeLiController(Block):
         Parameter("inertia_scaling_on", 1, kind="int", description="inertia scaling (49)"),
         Parameter("passive_on", 1, kind="int",
                   description="passive implementation (58)-(69); 0 removes flywheel limits"),
-        Parameter("flywheel", "ledger", kind="any", tunable=False,
-                  description="ledger (exact, passive) or euler (literal, for comparison)"),
+        Parameter("flywheel", "delivered", kind="any", tunable=False,
+                  description="delivered (charged with the energy the held torques "
+                              "delivered: passive against the plants), ledger (charged "
+                              "with the sampled power) or euler (literal, for comparison)"),
+        Parameter("accel_bound", (500.0, 250.0), "rad/s2",
+                  "bound of the master's and the slave's joint accelerations over one "
+                  "period, for the delivered flywheels' worst case (interval_bound)"),
         Parameter("flywheel_inertia", (1.0, 1.0), "kg.m2", "M_f of locked, shape flywheel"),
         Parameter("f_o", 0.01, "rad/s", "flywheel speed threshold (68)"),
         Parameter("D_max", 2.0, "N.m", "bound of |F_E + T_PE| (40), region C (76)"),
@@ -481,20 +588,32 @@ class LeeLiController(Block):
                description="share of the P-action its ledger allowed (1: all)"),
         Signal("qE", 2, "rad", feedthrough=True, description="coordination error (7)"),
         Signal("v_L", 2, "rad/s", feedthrough=True, description="locked velocity (15)"),
+        Signal("E_port_master", 1, "J", feedthrough=True,
+               description="energy into the controller through its master port, as it "
+                           "accounts it (delivered: -sum tau . dq1; ledger: -sum T tau . qd1)"),
+        Signal("E_port_slave", 1, "J", feedthrough=True,
+               description="the same through its slave port"),
+        Signal("D_controller", 1, "J", feedthrough=True,
+               description="damping energy not recaptured (rho-weighted; delivered only)"),
+        Signal("overdraft", 1, "J", feedthrough=True,
+               description="how far the flywheels and E_P are below zero (0 unless a "
+                           "period cost more than interval_bound allowed)"),
     )
     power_ports = (
-        PowerPortDecl("master", "AngularMechanicalPort", effort="tau_master", flow="qd_master"),
-        PowerPortDecl("slave", "AngularMechanicalPort", effort="tau_slave", flow="qd_slave"),
+        PowerPortDecl("master", "AngularMechanicalPort", effort="tau_master", flow="qd_master",
+                      exact_energy="E_port_master"),
+        PowerPortDecl("slave", "AngularMechanicalPort", effort="tau_slave", flow="qd_slave",
+                      exact_energy="E_port_slave"),
     )
 
     def configure(self) -> None:
         p = self.params
         if p["rho"] <= 0 or p["eta"] <= 0:
             raise BlockConfigError("rho and eta must be > 0", "rho" if p["rho"] <= 0 else "eta")
-        if p["flywheel"] not in ("ledger", "euler"):
-            raise BlockConfigError(f"flywheel must be ledger or euler, got {p['flywheel']!r}",
-                                   "flywheel")
-        for name in ("Kp", "Kv", "flywheel_inertia", "alpha_scale"):
+        if p["flywheel"] not in FLYWHEEL_MODES:
+            raise BlockConfigError(f"flywheel must be delivered, ledger or euler, got "
+                                   f"{p['flywheel']!r}", "flywheel")
+        for name in ("Kp", "Kv", "flywheel_inertia", "alpha_scale", "accel_bound"):
             _pair(p[name], name)
         for name in ("master_model", "slave_model"):
             a, b, d, l1, l2 = p[name]

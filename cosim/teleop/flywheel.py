@@ -19,11 +19,15 @@ when it would overdraw:
 with s the energy each action would supply over the sample (positive: out of
 the controller), r = x g(x) qE_dot^T Kv qE_dot T the recaptured damping energy,
 x = sqrt(2 E / Mf) the flywheel speed and x g(x) = min(1, |x| / f_o) (68). The
-controller storage kappa_c = E_L + E_E + E_P then falls by at least the
-controller supply over every sample: sum of supplies <= kappa_c(0) - kappa_c(k),
-exactly (Theorem 1 item 1, in sampled data). E_P starts at kappa_c,1(0) and
-follows the sampled spring; its distance from the true kappa_c,1(q) is the
-sampling residual, reported, not hidden.
+controller storage kappa_c = E_L + E_E + E_P then falls by at least the sampled
+controller supply over every sample: sum of sampled supplies <= kappa_c(0) -
+kappa_c(k), exactly, in the controller's own books (``flywheel: ledger``). What
+the plants receive differs by the energy the zero-order hold creates; with
+``flywheel: delivered`` the controller settles that difference at the next
+sample (:func:`pay`) from a reserve it keeps for it, so that Theorem 1 item 1
+holds for the energy the plants actually received (cosim.teleop.controller).
+E_P starts at kappa_c,1(0) and follows the sampled spring; its distance from the
+true kappa_c,1(q) is the sampling residual, reported, not hidden.
 
 Every function here is a kernel (:mod:`cosim.kernel`). ``min``/``max`` are
 written as the comparisons Python's builtins make (first argument unless the
@@ -83,3 +87,17 @@ def fund(wanted: float, supply: float, available: float) -> float:
 def euler_speed(x: float, torque: float, inertia: float, T: float) -> float:
     """One explicit-Euler step of Mf xdd = Tf: the literal, non-passive update."""
     return x + T * torque / inertia
+
+
+@kernel
+def pay(amount: float, first: float, second: float, third: float):
+    """Take ``amount`` [J] from three ledgers in turn (each down to zero, the rest from the
+    last one); a negative amount is credited to the first. Returns the three."""
+    if amount <= 0.0:
+        return first - amount, second, third
+    take = first if amount > first else amount   # noqa: FURB136 (min, spelled out)
+    take = 0.0 if 0.0 > take else take
+    first, amount = first - take, amount - take
+    take = second if amount > second else amount
+    take = 0.0 if 0.0 > take else take
+    return first, second - take, third - (amount - take)

@@ -126,14 +126,23 @@ def test_port_energy_series_is_the_held_input_against_the_trapezoid_of_the_outpu
     np.testing.assert_allclose(series, expected, rtol=1e-13, atol=1e-15)
 
 
-def test_the_teleoperation_audit_shows_the_zero_order_hold_residual():
+@pytest.mark.parametrize("flywheel", ["ledger", "delivered"])
+def test_the_teleoperation_audit_shows_the_zero_order_hold_residual(flywheel):
+    """The controller samples at 500 Hz, the robots integrate at 2 kHz. Charged with the
+    sampled power (ledger), the controller's account of its ports falls short of what
+    the robots received: the hold creates energy at the control bonds. Charged with what
+    the held torques delivered (the default), its account is the robots' own integral,
+    and nothing is created there."""
     a = cosim.load(ROOT / "diagrams/teleop/lee_li_contact.yaml",
-                   {"time.stop": 3.0}).run().audit()
+                   {"time.stop": 3.0,
+                    "blocks.controller.parameters.flywheel": flywheel}).run().audit()
     for bond in ("master_control", "slave_control"):
         b = a["bonds"][bond]
-        # The controller samples at 500 Hz, the robots integrate at 2 kHz: the robots
-        # receive a little more than the controller's sampled view sent.
-        assert 0 < b["residual_J"] and 0 < b["residual_fraction"] < 0.2, (bond, b)
+        assert b["sides"]["impedance"]["view"] == "exact"
+        if flywheel == "ledger":
+            assert 0 < b["residual_J"] and 0 < b["residual_fraction"] < 0.2, (bond, b)
+        else:
+            assert abs(b["residual_J"]) < 1e-12 * b["through_J"] + 1e-12, (bond, b)
     assert a["summary"]["passed"]
     assert a["groups"]["teleoperator"]["initial_storage_J"] == pytest.approx(4.0)
 

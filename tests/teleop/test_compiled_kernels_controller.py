@@ -50,7 +50,9 @@ PARAMETER_SETS = {
     "init-theorem2": {"init_theorem2": 1, "pvfc_on": 1, "sigma": 3.0},
     "no-feedforward-no-potential": {"feedforward_on": 0, "potential_on": 0,
                                     "inertia_scaling_on": 0},
-    "empty-flywheels": {"E_locked0": 0.0, "E_shape0": 0.0, "flywheel_inertia": (0.5, 2.0)},
+    "empty-flywheels": {"E_locked0": 0.0, "E_shape0": 0.0, "flywheel_inertia": (0.5, 2.0),
+                        "flywheel": "ledger"},
+    "delivered-rationed": {"E_locked0": 0.0, "E_shape0": 0.02, "accel_bound": (2000.0, 1000.0)},
 }
 
 #: Timed parameter changes (sample, name, value), as a diagram's events would make them.
@@ -78,6 +80,8 @@ COVERS = {
     "passive-off": {"a tank tallied below zero": lambda y: y[:, 4].min() < 0.0},
     "empty-flywheels": {"both flywheels at the threshold": lambda y: (y[:, 11] < 1.0).all()
                         and (y[:, 12] < 1.0).any()},
+    "delivered-rationed": {"the storage rationing every action for its worst period":
+                           lambda y: (y[:, 13] < 1.0).any()},
 }
 
 
@@ -354,4 +358,4 @@ def test_the_kernels_read_module_constants_only():
     """No dictionary look-ups at run time: every parameter offset is an integer constant."""
     for name, i in controller.P.items():
         assert getattr(controller, "P_" + name.upper()) == i
-    assert controller.N_TANK == N_TANK == 6
+    assert controller.N_TANK == N_TANK == 18

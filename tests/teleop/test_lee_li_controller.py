@@ -27,6 +27,9 @@ import cosim
 from cosim.teleop import flywheel
 from cosim.teleop import kinematics
 from cosim.teleop.controller import N_TANK, LeeLiController, control_law
+
+#: Elements of the controller's outputs, in order.
+N_OUTPUTS = sum(s.size for s in LeeLiController("c", {}, 0.002).output_signals)
 from cosim.teleop.pvfc import normalised_field
 
 from ..conftest import ROOT
@@ -139,8 +142,9 @@ def test_one_sample_of_the_ledger_pays_for_its_supply():
     storage a sample leaves is at most the storage before it minus the energy the
     sample's torques supply at the sampled velocities, and every tank stays >= 0."""
     rng = np.random.default_rng(20)
-    blocks = [LeeLiController("c", {}, 0.002),
-              LeeLiController("c", {"master_model": (0.0889 * 1.2, 0.0072 * 1.2, 0.0113 * 1.2,
+    blocks = [LeeLiController("c", {"flywheel": "ledger"}, 0.002),
+              LeeLiController("c", {"flywheel": "ledger",
+                                    "master_model": (0.0889 * 1.2, 0.0072 * 1.2, 0.0113 * 1.2,
                                                      0.14, 0.14),
                                     "slave_model": (3.74 * 0.8, 0.2095 * 0.8, 0.286 * 0.8,
                                                     0.38, 0.36),
@@ -159,7 +163,7 @@ def test_one_sample_of_the_ledger_pays_for_its_supply():
             tanks[:3] = rng.exponential(0.05, 3) * rng.integers(0, 2, 3)  # often empty
             tanks[3:5] = np.sqrt(2.0 * tanks[:2])
             tanks[5:] = 1.0                         # started: E_P is not re-initialised
-            y, new = np.zeros(18), np.zeros(N_TANK)
+            y, new = np.zeros(N_OUTPUTS), np.zeros(N_TANK)
             control_law(u, tanks, p, 0.002, y, new)
             supplied = y[9] * 0.002
             assert np.all(new[:3] >= -1e-15)        # empty up to rounding
@@ -168,6 +172,57 @@ def test_one_sample_of_the_ledger_pays_for_its_supply():
             worst = max(worst, gap / max(abs(supplied), 1e-6))
             funded += supplied > 1e-6
     assert funded > 500         # the controller did supply energy in many samples
+    assert worst <= 1e-9
+
+
+def test_one_period_of_the_delivered_ledger_pays_for_what_the_plants_received():
+    """flywheel: delivered. Two samples T apart, the joints moving in between with any
+    acceleration within accel_bound: the second sample's storage is the first's minus
+    exactly rho T1 . dq1 + T2 . dq2 of the torques the first committed (less what it
+    dissipated), and no tank goes below zero, however empty it was."""
+    rng = np.random.default_rng(27)
+    T = 0.002
+    blocks = [LeeLiController("c", {}, T),
+              LeeLiController("c", {"master_model": (0.0889 * 1.2, 0.0072 * 1.2, 0.0113 * 1.2,
+                                                     0.14, 0.14),
+                                    "slave_model": (3.74 * 0.8, 0.2095 * 0.8, 0.286 * 0.8,
+                                                    0.38, 0.36),
+                                    "slave_region_stiffness": 2000.0,
+                                    "slave_region": (0.39, 0.47, 0.03, 0.03),
+                                    "pvfc_on": 1, "sigma": 3.0}, T)]
+    worst, funded, scaled = 0.0, 0, 0
+    for block in blocks:
+        p = block.parameter_vector()
+        bound = np.repeat(block.params["accel_bound"], 2)   # master joints, slave joints
+        for _ in range(2000):
+            q1 = np.array(Q0) + rng.normal(0.0, 0.3, 2)
+            q2 = q1 + rng.normal(0.0, 0.03, 2)
+            qd = rng.normal(0.0, 1.0, 4)
+            u0 = np.concatenate([q1, qd[:2], q2, qd[2:], rng.normal(0.0, 5.0, 2),
+                                 rng.normal(0.0, 50.0, 2)])
+            tanks = np.zeros(N_TANK)
+            tanks[:3] = rng.exponential(0.05, 3) * rng.integers(0, 2, 3)  # often empty
+            tanks[3:5] = np.sqrt(2.0 * tanks[:2])
+            tanks[5] = 1.0                           # started: E_P is not re-initialised
+            tanks[6:10] = np.concatenate([q1, q2])   # no earlier period to settle
+            y0, after = np.zeros(N_OUTPUTS), np.zeros(N_TANK)
+            control_law(u0, tanks, p, T, y0, after)
+            accel = rng.uniform(-1.0, 1.0, 4) * bound
+            dq = qd * T + 0.5 * accel * T * T          # the joints over the period
+            u1 = u0.copy()
+            u1[[0, 1, 4, 5]] += dq
+            u1[[2, 3, 6, 7]] += accel * T
+            y1, _ = np.zeros(N_OUTPUTS), np.zeros(N_TANK)
+            control_law(u1, after, p, T, y1, np.zeros(N_TANK))
+            rho = block.params["rho"]
+            received = rho * y0[0:2] @ dq[:2] + y0[2:4] @ dq[2:]
+            assert np.all(y1[4:7] >= -1e-13)          # never overdrawn
+            assert y1[21] <= 1e-13
+            paid = y0[7] - y1[7] - (y1[20] - y0[20])   # storage spent, less dissipated
+            worst = max(worst, abs(paid - received) / max(abs(received), 1e-9))
+            funded += received > 1e-6
+            scaled += y0[13] < 1.0
+    assert funded > 500 and scaled > 50   # it supplied energy, and rationed it
     assert worst <= 1e-9
 
 
@@ -362,19 +417,22 @@ def test_controller_never_supplies_more_than_it_stored(theorem_runs, case):
     kappa = np.asarray(r["controller.kappa_c"])
     kappa0 = kappa[0]
     assert kappa0 == pytest.approx(4.0)                      # E_locked0 + E_shape0, qE(0) = 0
-    assert np.all(through <= kappa0 + 1e-9)                  # (64) at every base step
+    # What the plants received from the controller, by their own integrals of the
+    # held torques (FMU states): (64) at every base step.
+    physical = RHO * np.asarray(r["master.E_actuator"]) + np.asarray(r["slave.E_actuator"])
+    assert np.all(physical <= kappa0 + 1e-9)
+    # At every controller sample the storage has paid exactly that (flywheel:
+    # delivered), less the damping energy it dissipated rather than recaptured.
     samples = np.arange(0, len(s), RATIO)
-    # the ledger identity at every controller sample: S + kappa_c <= kappa_c(0)
-    assert np.all(before[samples] + kappa[samples] <= kappa0 + 1e-9)
-    # and sample by sample: storage falls by at least the energy supplied
-    assert np.all(np.diff(kappa[samples]) + s[samples][:-1] * H * RATIO <= 1e-9)
+    paid = kappa0 - kappa - np.asarray(r["controller.D_controller"])
+    np.testing.assert_allclose(paid[samples], physical[samples], rtol=0, atol=1e-9)
+    assert np.all(np.diff(np.asarray(r["controller.D_controller"])) >= 0.0)
     for tank in ("E_locked", "E_shape", "E_coordination"):
         # never overdrawn beyond the round-off the ledger grants (cosim.teleop.flywheel)
         assert r[f"controller.{tank}"].min() >= -flywheel.ROUND_OFF_J, tank
-    # the plants' own integrals of the controller torques (FMU states): the sampled
-    # controller's books and the continuous plants differ only by the ZOH residual
-    physical = RHO * np.asarray(r["master.E_actuator"]) + np.asarray(r["slave.E_actuator"])
-    assert np.all(physical <= kappa0)
+    assert r["controller.overdraft"].max() <= flywheel.ROUND_OFF_J
+    # the sampled supply (what flywheel: ledger would have charged) differs from what
+    # the plants received only by the zero-order hold's residual
     assert abs(physical[-1] - through[-1]) < 0.1 * kappa0
 
 
