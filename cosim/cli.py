@@ -64,7 +64,7 @@ def _named_after(diagram: Path) -> Path:
 def _claim_folder(out: str | None, diagram: Path, force: bool) -> RunFolder:
     """The run's folder, checked and locked before the run (see cosim.run_folder)."""
     if out:
-        return RunFolder(Path(out), force)
+        return RunFolder(Path(out), force, protect=diagram)
     return RunFolder(default_target(diagram), force, reserved=True)
 
 

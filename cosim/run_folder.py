@@ -4,7 +4,9 @@
 (``.NAME.XXXX.partial``) and moves the folder into place whole when every file
 is written. With ``--force`` the previous folder is moved aside and deleted
 only after the new one is in place, so no file of an older run survives next
-to a newer one. A lock beside the target (``.NAME.lock``, held with
+to a newer one. ``--force`` replaces only a folder cosim wrote (it carries the
+marker file :data:`MARKER`), never a folder of the user's, a folder of runs, or
+the folder that holds the diagram. A lock beside the target (``.NAME.lock``, held with
 ``flock`` for the whole run) makes a second run aimed at the same folder fail
 at once instead of overwriting the first; a default folder name is reserved by
 creating it exclusively, so two runs started in the same second get two
@@ -22,6 +24,9 @@ import time
 from pathlib import Path
 
 from cosim.errors import RunFolderError
+
+#: The file every run or sweep folder cosim writes carries: what ``--force`` may replace.
+MARKER = ".cosim-run"
 
 
 def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
@@ -62,7 +67,8 @@ class RunFolder:
         run is writing it, or its parent folder cannot be written.
     """
 
-    def __init__(self, target: Path, force: bool = False, reserved: bool = False):
+    def __init__(self, target: Path, force: bool = False, reserved: bool = False,
+                 protect: Path | None = None):
         self.target = Path(target)
         self.force = force
         self.reserved = reserved
@@ -77,15 +83,16 @@ class RunFolder:
             raise RunFolderError(f"cannot create the folder {parent}: {exc.strerror}") from None
         self._lock = self._acquire_lock()
         try:
-            if self.target.is_dir() and any(self.target.iterdir()) and not force:
-                raise RunFolderError(f"output directory {self.target} exists and is not empty",
-                                     "choose another --out or pass --force")
+            if self.target.is_dir() and any(self.target.iterdir()):
+                self._check_replaceable(force, protect)
             try:
                 self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.",
                                                      suffix=".partial", dir=parent))
                 umask = os.umask(0)
                 os.umask(umask)
                 os.chmod(self.staging, 0o777 & ~umask)  # mkdtemp makes 0700; runs are shared
+                (self.staging / MARKER).write_text(
+                    "written by cosim: `cosim run --force` may replace this folder\n")
             except OSError as exc:
                 raise RunFolderError(f"cannot write into {parent}: {exc.strerror}",
                                      "choose an --out on a writable disk") from None
@@ -93,6 +100,29 @@ class RunFolder:
             self.discard()
             self.release()
             raise
+
+    def _check_replaceable(self, force: bool, protect: Path | None) -> None:
+        """Refuse a target that holds files unless ``force`` and cosim wrote it.
+
+        Raises
+        ------
+        RunFolderError
+            Without ``force``; for a folder without :data:`MARKER` (the user's files, a
+            folder of runs); for the folder that holds ``protect`` (the diagram).
+        """
+        target = self.target.resolve()
+        if protect is not None and Path(protect).resolve().is_relative_to(target):
+            raise RunFolderError(f"--out {self.target} holds the diagram {protect}; cosim "
+                                 "never replaces it", "choose another --out")
+        if not (self.target / MARKER).is_file():
+            raise RunFolderError(
+                f"output directory {self.target} exists, is not empty and was not written "
+                f"by cosim (no {MARKER} in it)" + ("; --force replaces only a folder "
+                                                   "cosim wrote" if force else ""),
+                "choose another --out (or empty that folder yourself)")
+        if not force:
+            raise RunFolderError(f"output directory {self.target} holds an earlier run",
+                                 "choose another --out, or pass --force to replace it")
 
     def _acquire_lock(self) -> int:
         """An exclusive flock on ``.NAME.lock`` beside the target, held until release."""

@@ -98,6 +98,13 @@ def export_osp(simulation, out: str | Path, partial: bool = False) -> Exported:
             model = block.iface.model_name
             ports = [(p.name, p.kind, p.effort, p.flow) for p in block.ports]
             path = plan.block_paths[block.name]
+            if not _plain_file_name(model):
+                raise DiagramError(Problem(
+                    f"the FMU of '{block.name}' has the modelName {model!r}, which is not a "
+                    "plain file name: OSP-IS names the FMU and its model description after "
+                    "it, so it would be written outside the export folder",
+                    simulation.where(path + ("fmu",)), path + ("fmu",),
+                    "give the FMU a modelName without '/', '\\' or leading dots"))
             if model in written and written[model] != ports:
                 raise DiagramError(Problem(
                     f"'{block.name}' declares other power ports than another instance of "
@@ -167,3 +174,9 @@ def _connections(simulation, plan, connections: ET.Element, result: Exported) ->
         pair = ET.SubElement(connections, "VariableConnection")
         ET.SubElement(pair, "Variable", simulator=a, name=x)
         ET.SubElement(pair, "Variable", simulator=b, name=y)
+
+
+def _plain_file_name(name: str) -> bool:
+    """Whether ``name`` names a file inside a folder (no separators, not hidden, '.', '..')."""
+    return bool(name) and "/" not in name and "\\" not in name and "\0" not in name \
+        and not name.startswith(".")

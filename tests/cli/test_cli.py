@@ -98,7 +98,8 @@ def test_run_writes_the_time_series_and_run_json(tmp_path, capsys, oscillator):
     assert printed.startswith("ok: 10000 steps of 0.0005 s (0 -> 5 s)")
     assert "energy into plant.flange" in printed and "energy into coupling.flange" in printed
     assert f"wrote {out}/" in printed
-    assert sorted(p.name for p in out.iterdir()) == ["audit.json", "report.html", "report.md",
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-run", "audit.json", "report.html",
+                                                     "report.md",
                                                      "run.json", "timeseries.parquet"]
 
     df = pd.read_parquet(out / "timeseries.parquet")
@@ -131,7 +132,8 @@ def test_run_writes_the_time_series_and_run_json(tmp_path, capsys, oscillator):
 def test_run_csv_round_trips_to_the_same_numbers(tmp_path, capsys, oscillator):
     out = tmp_path / "csv"
     assert main(["run", str(OSC), "--out", str(out), "--csv"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["audit.json", "report.html", "report.md",
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-run", "audit.json", "report.html",
+                                                     "report.md",
                                                      "run.json", "timeseries.csv"]
     df = pd.read_csv(out / "timeseries.csv")
     same_frame(df, oscillator.df)
@@ -174,15 +176,35 @@ def test_run_refuses_a_non_empty_out_without_force(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("precious")
+    (out / "sub").mkdir()
+    (out / "sub" / "data.csv").write_text("1,2")
     assert main(["run", str(OSC), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "--force" in err and str(out) in err
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    assert "not written by cosim" in err and str(out) in err
+    # --force replaces only a folder cosim wrote: the user's files stay
+    assert main(["run", str(OSC), "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "--force replaces only a folder cosim wrote" in err
+    assert (out / "keep.txt").read_text() == "precious"
+    assert (out / "sub" / "data.csv").read_text() == "1,2"
 
-    assert main(["run", str(OSC), "--out", str(out), "--force"]) == 0
-    assert run_json(out)["status"] == "ok"
-    assert (out / "timeseries.parquet").exists()
-    assert not (out / "keep.txt").exists()  # --force replaces the folder whole, never merges
+
+def test_force_never_replaces_a_folder_of_runs_or_the_diagrams_folder(tmp_path, capsys):
+    diagram = tmp_path / "here" / "osc.yaml"
+    diagram.parent.mkdir()
+    diagram.write_text(OSC.read_text().replace("../parts/", f"{OSC.parent.parent}/parts/"))
+    runs = tmp_path / "runs"
+    assert main(["run", str(diagram), "--out", str(runs / "a"), "--quiet", "--no-report"]) == 0
+    assert (runs / "a" / ".cosim-run").is_file()       # cosim's own folders carry it
+    for target in (runs, diagram.parent):
+        assert main(["run", str(diagram), "--out", str(target), "--force", "--quiet"]) == 2
+    assert "holds the diagram" in capsys.readouterr().err
+    assert diagram.is_file() and (runs / "a" / "run.json").is_file()
+    # a run folder cosim wrote is replaced whole, never merged
+    (runs / "a" / "stale.txt").write_text("old")
+    assert main(["run", str(diagram), "--out", str(runs / "a"), "--force", "--quiet",
+                 "--no-report"]) == 0
+    assert not (runs / "a" / "stale.txt").exists() and (runs / "a" / "run.json").is_file()
 
 
 def test_run_into_an_existing_empty_out_is_fine(tmp_path, capsys):

@@ -36,7 +36,8 @@ def test_force_replaces_the_older_run_whole(tmp_path, capsys):
     (out / "notes.txt").write_text("a file of the older run")
     assert main(["run", str(OSC), "--out", str(out), "--csv", "--force", "--quiet"]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["audit.json", "report.html", "report.md", "run.json", "timeseries.csv"]
+    assert names == [".cosim-run", "audit.json", "report.html", "report.md", "run.json",
+                     "timeseries.csv"]
     info = json.loads((out / "run.json").read_text())
     assert list(info["files"]) == ["timeseries.csv"]
     assert main(["audit", str(out)]) == 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -179,3 +180,26 @@ def test_osp_files_read_back_with_their_bond_and_give_the_same_bits(tmp_path):
     assert b.algorithm == "jacobi-plain"
     for mine, theirs in (("slave.p[1]", "slave.p_y"), ("wall.F[1]", "wall.F_y")):
         assert np.array_equal(a[mine], b[theirs])
+
+
+def test_an_osp_export_never_writes_outside_its_folder(tmp_path):
+    """OSP-IS names the FMU file after its modelName: one that is a path is refused,
+    located at the block's fmu, and nothing is written anywhere."""
+    from cosim.export.osp import export_osp
+    source = tmp_path / "src" / "msd"
+    shutil.copytree(ROOT / "fmus" / "msd", source)
+    description = source / "modelDescription.xml"
+    description.write_text(description.read_text().replace('modelName="msd"',
+                                                           'modelName="../../../X"', 1))
+    diagram = cosim.loads(f"""
+time: {{start: 0, stop: 0.01, step: 0.001}}
+blocks:
+  plant: {{fmu: {source}}}
+""")
+    out = tmp_path / "a" / "b" / "c" / "osp"
+    with pytest.raises(cosim.DiagramError) as info:
+        export_osp(diagram, out)
+    (problem,) = info.value.problems
+    assert problem.path == ("blocks", "plant", "fmu") and "not a plain file name" in str(problem)
+    assert not (tmp_path / "X.fmu").exists() and not (tmp_path / "a" / "X.fmu").exists()
+    assert not list(tmp_path.rglob("X*"))
