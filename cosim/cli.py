@@ -50,6 +50,26 @@ def _signals_stop_the_run():
             signal.signal(sig, handler)
 
 
+@contextmanager
+def _signals_held():
+    """SIGINT, SIGTERM and SIGHUP wait until the block is done (saving the recording
+    whole), then act as they would have: the first one is raised on leaving."""
+    arrived = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: arrived.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if arrived:
+        handler = previous[arrived[0]]
+        if callable(handler):
+            handler(arrived[0], None)
+        else:
+            raise KeyboardInterrupt
+
+
 def _named_after(diagram: Path) -> Path:
     """The file a run's default folder is named after: a run.json's own diagram."""
     if diagram.name == "run.json":
@@ -101,13 +121,23 @@ def cmd_run(args) -> int:
             _print_time_shares(result.block_seconds)
         passed = True
         try:
-            result.save(folder.staging, fmt)
-            if result.record_every == 1:
-                report = _audit_and_report(folder.staging, result.audit(), result.df,
-                                           result.run_info(), not args.no_report,
-                                           show=not args.quiet)
-                passed = _verdict(report, args.strict)
-                line += f"; {checks_line(report['summary'])}"
+            with _signals_stop_the_run():
+                try:
+                    with _signals_held():   # the recording is written whole first
+                        result.save(folder.staging, fmt)
+                    if result.record_every == 1:
+                        report = _audit_and_report(folder.staging, result.audit(), result.df,
+                                                   result.run_info(), not args.no_report,
+                                                   show=not args.quiet)
+                        passed = _verdict(report, args.strict)
+                        line += f"; {checks_line(report['summary'])}"
+                except KeyboardInterrupt as stop:   # Ctrl-C, SIGTERM, SIGHUP: keep the run
+                    out = folder.commit()
+                    print(f"{stop or 'interrupted (Ctrl-C)'} while auditing or writing the "
+                          f"reports: wrote {out}/ with the time series and run.json; "
+                          f"`cosim report {out}` writes the audit and the reports",
+                          file=sys.stderr)
+                    return 1
             out = folder.commit()
         except OSError as exc:
             rescue = _rescue(result, fmt)

@@ -168,3 +168,44 @@ def test_sigterm_and_sighup_stop_the_run_and_keep_what_was_recorded(tmp_path, en
     frame = pd.read_parquet(out / "timeseries.parquet")
     assert 0 < len(frame) == info["samples"]
     assert 0 < info["steps"] < 20_000_000
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_auditing_or_reporting_keeps_the_finished_run(tmp_path, capsys,
+                                                                      monkeypatch, sig):
+    """The loop finished: a signal during the report must not lose the run. The
+    folder is committed with its time series and run.json, and says how to finish."""
+    import cosim.cli
+
+    def interrupted_report(*args, **kwargs):
+        os.kill(os.getpid(), sig)
+        time.sleep(5.0)               # the handler raises here, long before this ends
+        raise AssertionError("the signal did not arrive")
+    monkeypatch.setattr(cosim.cli, "write_reports", interrupted_report)
+    out = tmp_path / "run"
+    assert main(["run", str(OSC), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "while auditing or writing the reports" in err and f"cosim report {out}" in err
+    assert (out / "run.json").is_file() and (out / "timeseries.parquet").is_file()
+    assert json.loads((out / "run.json").read_text())["status"] == "ok"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no leftovers
+    monkeypatch.undo()
+    assert main(["report", str(out)]) == 0 and (out / "report.html").is_file()
+
+
+def test_a_signal_while_saving_waits_until_the_recording_is_written(tmp_path, capsys,
+                                                                    monkeypatch):
+    import cosim.cli
+    from cosim.result import Recording
+    save = Recording.save
+
+    def save_interrupted(self, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)   # held: delivered once the save is done
+        return save(self, *args, **kwargs)
+    monkeypatch.setattr(Recording, "save", save_interrupted)
+    out = tmp_path / "run"
+    assert main(["run", str(OSC), "--out", str(out), "--quiet"]) == 1
+    assert "stopped by SIGTERM while auditing" in capsys.readouterr().err
+    info = json.loads((out / "run.json").read_text())
+    assert info["files"]["timeseries.parquet"]["sha256"]
+    assert cosim.cli.main(["audit", str(out)]) == 0
