@@ -20,24 +20,28 @@ blocks:
       # The paper gives no coordination gains, flywheel sizes or region C constants; each
       # is derived here (cosim/teleop/tuning.py; tests/test_experiments_contact.py checks
       # these numbers against the derivation):
-      # - Coordination (29): a critically damped shape system (zeta = 1) with a bandwidth
-      #   of 5 Hz on the proximal and 10 Hz on the distal joint at the contact pose
-      #   q1 = q2 = (0.343, 1.145) rad, where M_E (17) = [[1.035, 0.135], [0.135, 0.106]]
-      #   kg m^2: Kp = omega^2 M_E[i,i], Kv = 2 zeta omega M_E[i,i]. Softer gains (the
-      #   testbed's 1.2 / 2.7 Hz) let the delayed contact pull the robots 4-11 deg apart,
-      #   the paper reports under 0.5 deg.
+      # - Coordination (29): each joint tuned alone as critically damped (zeta = 1) at
+      #   5 Hz (proximal) and 10 Hz (distal) at the contact pose q1 = q2 = (0.343,
+      #   1.145) rad, where M_E (17) = [[1.035, 0.135], [0.135, 0.106]] kg m^2:
+      #   Kp = omega^2 M_E[i,i], Kv = 2 zeta omega M_E[i,i]. Coupled through M_E they
+      #   give a real pole at 3.95 Hz, a pair at 5.96 Hz with zeta 0.89 and a real pole
+      #   at 21.4 Hz (tuning.shape_poles). Softer gains (the testbed's 1.2 / 2.7 Hz)
+      #   let the delayed contact pull the robots apart by more than the paper's 0.5 deg.
       Kp: [1021.4, 420.14]        # [N m/rad]
       Kv: [65.022, 13.373]        # [N m s/rad]
-      # - Region C (76): delta_v = sqrt(lambda_min(M_E) / 2) (77); gamma = half the slowest
-      #   decay rate Kv_i / (2 M_E[i,i]) of the shape system (34); epsilon = gamma / 2 (31).
-      gamma: 15.708               # [1/s]
-      delta_v: 0.20863            # [sqrt(kg) m]
-      epsilon: 7.854              # [1/s]
+      # - Region C (76), tuning.region_c_constants: gamma the exact rate of (34),
+      #   dV/dt <= -gamma V for every state of the shape system (the smallest
+      #   generalised eigenvalue of the Lyapunov matrices); epsilon the cross term of
+      #   (31) that makes gamma largest; delta_v from V >= delta_v^2 |qE_dot|^2 (77),
+      #   the cross term included (tests/teleop/test_tuning.py samples all three).
+      gamma: 17.776               # [1/s]
+      delta_v: 0.19926            # [sqrt(kg) m]
+      epsilon: 28.360             # [1/s]
       # - D_max >= |F_E + T_PE| at every sample (40): 35.7 N m is the largest the 35 ms
       #   experiment produces (21.6 N m in static contact at 49 N); 50 N m leaves 40 %.
       D_max: 50.0                 # [N m]
-      # - Shape flywheel (78): with these constants region C needs 7.6 J at the largest
-      #   Lyapunov value of the 35 ms experiment (V = 0.063 J); twice that keeps p(t) = 1.
+      # - Shape flywheel (78): with these constants region C needs 9.9 J at the largest
+      #   Lyapunov value of the 35 ms experiment (V = 0.122 J); 15 J keeps p(t) = 1.
       E_shape0: 15.0              # [J]
       # - The locked flywheel keeps the testbed's 2 J: the episode the paper shows (the
       #   inertia scaling draining it until the contact is stable again) needs it to empty.

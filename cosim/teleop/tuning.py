@@ -7,7 +7,11 @@ reason:
 
 * :func:`shape_inertia` -- M_E (17) of the shape system at a pose [kg m^2];
 * :func:`coordination_gains` -- Kp = omega^2 diag(M_E), Kv = 2 zeta omega diag(M_E)
-  for a shape-system bandwidth omega = 2 pi f and damping ratio zeta per joint;
+  for a shape-system bandwidth omega = 2 pi f and damping ratio zeta per joint
+  (each joint taken alone); :func:`shape_poles` -- what they give the coupled
+  shape system;
+* :func:`lyapunov_matrices` -- V = x' P x of (31) and -dV/dt = x' Q x along the
+  shape system, x = (qE, qE_dot);
 * :func:`region_c_constants` -- delta_v, gamma and epsilon of (31), (34), (77);
 * :func:`shape_flywheel_energy` -- the shape flywheel energy (78) that keeps
   (E_xf, qE, qE_dot) in region C while V <= V_max;
@@ -18,6 +22,9 @@ reason:
 from __future__ import annotations
 
 import numpy as np
+
+import scipy.linalg
+from scipy.optimize import minimize_scalar
 
 from cosim.teleop import kinematics
 from cosim.teleop.decomposition import decompose, decompose_entries, split_forces
@@ -52,22 +59,65 @@ def coordination_gains(M_E: np.ndarray, bandwidth_hz, damping_ratio) -> tuple:
     return m * omega ** 2, 2.0 * zeta * omega * m
 
 
-def region_c_constants(M_E: np.ndarray, Kp, Kv, epsilon_fraction: float = 0.5) -> dict:
-    """delta_v [sqrt(kg) m], gamma [1/s] and epsilon [1/s] of the Lyapunov function (31).
+def shape_poles(M_E: np.ndarray, Kp, Kv) -> list[tuple[float, float]]:
+    """(natural frequency [Hz], damping ratio) of each pole pair of the coupled shape
+    system M_E qE'' + Kv qE' + Kp qE = 0, slowest first (a real pole is its own entry,
+    damping ratio 1)."""
+    M = np.asarray(M_E, dtype=float)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)],
+                  [-np.linalg.solve(M, np.diag(Kp)), -np.linalg.solve(M, np.diag(Kv))]])
+    poles = [p for p in np.linalg.eigvals(A) if p.imag >= 0.0]
+    return sorted((float(abs(p)) / (2.0 * np.pi), float(-p.real / abs(p))) for p in poles)
 
-    delta_v = sqrt(lambda_min(M_E) / 2), since V >= qE_dot^T M_E qE_dot / 2 (77);
-    the slowest decay rate of the decoupled joints is min_i Kv_i / (2 M_E[i, i]) (the
-    real part of their poles, or Kp/Kv when overdamped); gamma is half of it (34), and
-    epsilon (the cross term of (31)) ``epsilon_fraction`` of gamma.
+
+def lyapunov_matrices(M_E: np.ndarray, Kp, Kv, epsilon: float) -> tuple:
+    """(P, Q) with V = x' P x the Lyapunov function (31) and -dV/dt = x' Q x along the
+    shape system M_E qE'' = -Kv qE' - Kp qE (M_E frozen), x = (qE, qE_dot):
+
+        V = qE_dot' M_E qE_dot / 2 + qE' (Kp + epsilon Kv) qE / 2 + epsilon qE' M_E qE_dot
+        -dV/dt = epsilon qE' Kp qE + qE_dot' (Kv - epsilon M_E) qE_dot
+
+    (the same V the controller evaluates for region C).
     """
-    m = np.diag(M_E)
+    M = np.asarray(M_E, dtype=float)
+    Kp, Kv = np.diag(np.asarray(Kp, dtype=float)), np.diag(np.asarray(Kv, dtype=float))
+    P = 0.5 * np.block([[Kp + epsilon * Kv, epsilon * M], [epsilon * M, M]])
+    Q = np.block([[epsilon * Kp, np.zeros((2, 2))], [np.zeros((2, 2)), Kv - epsilon * M]])
+    return P, Q
+
+
+def _rate(M_E, Kp, Kv, epsilon: float) -> float:
+    """The largest gamma with dV/dt <= -gamma V for every state (the smallest generalised
+    eigenvalue of (Q, P)), -inf where V or -dV/dt is not positive definite."""
+    P, Q = lyapunov_matrices(M_E, Kp, Kv, epsilon)
+    if np.linalg.eigvalsh(P)[0] <= 0.0 or np.linalg.eigvalsh(Q)[0] <= 0.0:
+        return -np.inf
+    return float(scipy.linalg.eigh(Q, P, eigvals_only=True)[0])
+
+
+def region_c_constants(M_E: np.ndarray, Kp, Kv, epsilon: float | None = None) -> dict:
+    """gamma [1/s], delta_v [sqrt(kg) m] and epsilon [1/s] of (31), (34) and (77).
+
+    * gamma: the rate of (34), dV/dt <= -gamma V along the shape system, taken exactly
+      as the smallest generalised eigenvalue of (Q, P) (:func:`lyapunov_matrices`);
+    * epsilon: the cross term of (31); by default the one that makes gamma largest
+      (0 < epsilon < lambda_min(Kv, M_E), where -dV/dt stays positive definite);
+    * delta_v: V >= delta_v^2 |qE_dot|^2 (77), the smallest eigenvalue of V minimised
+      over qE, M_E / 2 - epsilon^2 M_E (Kp + epsilon Kv)^-1 M_E / 2 (the cross term
+      makes it smaller than sqrt(lambda_min(M_E) / 2)).
+    """
+    M = np.asarray(M_E, dtype=float)
     Kp, Kv = np.asarray(Kp, dtype=float), np.asarray(Kv, dtype=float)
-    underdamped = Kv ** 2 < 4.0 * Kp * m
-    decay = np.where(underdamped, Kv / (2.0 * m),
-                     (Kv - np.sqrt(np.maximum(Kv ** 2 - 4.0 * Kp * m, 0.0))) / (2.0 * m))
-    gamma = 0.5 * float(decay.min())
-    return {"delta_v": float(np.sqrt(np.linalg.eigvalsh(M_E)[0] / 2.0)), "gamma": gamma,
-            "epsilon": epsilon_fraction * gamma}
+    if epsilon is None:
+        largest = float(scipy.linalg.eigh(np.diag(Kv), M, eigvals_only=True)[0])
+        best = minimize_scalar(lambda e: -_rate(M, Kp, Kv, e),
+                               bounds=(1e-9 * largest, largest * (1.0 - 1e-9)),
+                               method="bounded", options={"xatol": 1e-9 * largest})
+        epsilon = float(best.x)
+    K_inverse = np.diag(1.0 / (Kp + epsilon * Kv))
+    least = np.linalg.eigvalsh(0.5 * (M - epsilon ** 2 * M @ K_inverse @ M))[0]
+    return {"gamma": _rate(M, Kp, Kv, epsilon), "delta_v": float(np.sqrt(least)),
+            "epsilon": float(epsilon)}
 
 
 def shape_flywheel_energy(D_max: float, gamma: float, delta_v: float, V_max: float,
