@@ -20,7 +20,8 @@ paper:
     locked_empty_s: 13
     shape_empty_s: 30             # "falls below the threshold (around 30 sec)"
     p_off_s: from about 30 s
-    qE_max_deg: unbounded after 13 s
+    # (no qE_max_deg: the paper states no bound of the error during the instability;
+    # its Fig. 9 plot of the coordination error spans -1 to 2.5 deg)
     qE_final_deg: 2               # "drastically degraded coordination (>= 2 deg)"
     force_ratio: 6.1
     predicted_ratio: 5.6

@@ -13,7 +13,7 @@ paper:                          # what the paper reports (the report compares)
   claims:
     qE_max_deg: 0.2               # "coordination error under 0.2 deg" (PAPER_NOTES item 9)
     force_ratio: 6.2              # measured Cartesian force scaling
-    predicted_ratio: 5.6          # rho L_s / L_m
+    predicted_ratio: 5.6          # rho L_m / L_s = 15 x 0.28 / 0.74 = 5.68
 blocks:
   controller:
     parameters:
@@ -38,7 +38,7 @@ blocks:
       delta_v: 0.19926            # [sqrt(kg) m]
       epsilon: 28.360             # [1/s]
       # - D_max >= |F_E + T_PE| at every sample (40): 35.7 N m is the largest the 35 ms
-      #   experiment produces (21.6 N m in static contact at 49 N); 50 N m leaves 40 %.
+      #   experiment produces (19.1 N m in static contact at 48.9 N); 50 N m leaves 40 %.
       D_max: 50.0                 # [N m]
       # - Shape flywheel (78): with these constants region C needs 9.9 J at the largest
       #   Lyapunov value of the 35 ms experiment (V = 0.122 J); 15 J keeps p(t) = 1.

@@ -146,7 +146,7 @@ def test_tool_rendering_static_contact_and_coordination(tool):
     hand = np.linalg.norm(tool.F_hand[contact], axis=1)
     assert wall.min() > 30.0
     ratio = wall.mean() / hand.mean()
-    assert 5.0 < ratio < 6.5, ratio                           # rho L_s / L_m = 5.6 in the paper
+    assert 5.0 < ratio < 6.5, ratio                           # rho L_m / L_s = 5.68 (the paper: 5.6)
     assert outside(tool)[contact].max() == 0.0                # the wall is inside the region
     assert tool.coordination_error_deg() < 0.5
 
