@@ -34,6 +34,9 @@ def grid_problem(start: float, stop: float, step: float) -> tuple[str, str | Non
     if stop <= start:
         return (f"stop time {stop} is not after start time {start}",
                 "time.stop must be greater than time.start")
+    if stop - start < step * (1.0 - 1e-9):
+        return (f"time.step {step} s is longer than the run, {stop - start:g} s from "
+                f"{start:g} to {stop:g} s", "make time.step at most time.stop - time.start")
     if (stop - start) / step > MAX_STEPS:
         return (f"{(stop - start) / step:.3g} base steps of {step} s: more than "
                 f"{MAX_STEPS:.0e}", "shorten the run or lengthen time.step")

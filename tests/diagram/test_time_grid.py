@@ -88,3 +88,21 @@ def test_times_are_computed_not_stored_per_step():
         assert [small.time_at(int(k)) for k in n[:50]] == list(small.times[:50])
     finally:
         small.close()
+
+
+@pytest.mark.parametrize("stop, overrides", [(0.5, {}), (10.0, {"time.stop": 1e-4})])
+def test_a_step_longer_than_the_run_is_a_located_error(tmp_path, stop, overrides):
+    """time.step 1 s over a 0.5 s run (or --stop-time shorter than one step) used to
+    crash the grid check with a numpy error; it is a located diagram error."""
+    path = tmp_path / "short.yaml"
+    step = 1.0 if not overrides else 1e-3
+    path.write_text(f"time: {{start: 0.0, stop: {stop}, step: {step}}}\n"
+                    "blocks:\n  mass: {type: Mass}\n")
+    with pytest.raises(cosim.DiagramError) as info:
+        cosim.load(path, overrides).validate()
+    (problem,) = info.value.problems
+    assert "is longer than the run" in str(problem)
+    if overrides:    # located at the override that made the run short
+        assert problem.location.file == "--set time.stop=0.0001"
+    else:
+        assert problem.location.file == str(path) and problem.location.line == 1

@@ -35,7 +35,9 @@ from tests.energy.audit_harness import (
 #: Seeds of the slow suite, in chunks that pytest-xdist spreads over its workers.
 SEEDS, CHUNKS = 1000, 10
 #: Seeds are not ordered by how simple their case is: shrinking one means nothing.
-QUICK = settings(max_examples=30, deadline=None, database=None,
+# Derandomized: the same 30 seeds every session (the slow suite's 1000 are fixed too),
+# so a red run is a change of the code, not of the draw.
+QUICK = settings(max_examples=30, deadline=None, database=None, derandomize=True,
                  phases=(Phase.explicit, Phase.generate))
 
 
