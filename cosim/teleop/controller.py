@@ -19,8 +19,8 @@ model of M1, M2 (model error is a parameter):
   (:mod:`cosim.teleop.flywheel`). ``flywheel: delivered`` (the default) charges
   each flywheel with the energy its held torque really delivered to the plants,
   rho tau_k . (q1(t_k+1) - q1(t_k)) + tau_k . (q2(t_k+1) - q2(t_k)), settled at the
-  next sample, and commits a torque only as far as its flywheel can pay the most
-  that one interval can cost (:func:`interval_bound`); ``flywheel: ledger`` charges
+  next sample, and commits torques only as far as its storage can pay the most
+  that one period can cost (:func:`interval_bound`); ``flywheel: ledger`` charges
   the sampled power T tau_k . qd_k (passive in its own ledger only, kept for the
   comparison); ``flywheel: euler`` is the literal explicit Euler update, for
   comparison only.
@@ -260,9 +260,9 @@ def delivered(rho, tau, dq1, dq2):
 
 
 @kernel
-def interval_bound(rho, tau, qd1, qd2, a1, a2, T):
+def interval_bound(rho, tau, a1, a2, T):
     """The most held torques ``tau`` can deliver over the next period T [J], beyond what
-    they deliver at the sampled velocities (rho T1 . qd1 + T2 . qd2) T.
+    they deliver at the sampled velocities qd1, qd2, (rho T1 . qd1 + T2 . qd2) T.
 
     Over [t_k, t_k + T] a joint moves by qd_k T plus at most a T^2 / 2 where a [rad/s^2]
     bounds its acceleration (master a1, slave a2), so the delivered energy exceeds the
@@ -453,13 +453,13 @@ def control_sample(u, tanks, p, T, y):
             aM, aS = float(p[P_ACCEL_BOUND_MASTER]), float(p[P_ACCEL_BOUND_SLAVE])
             no_torque = (0.0, 0.0)
             beyond = (interval_bound(rho, joint_pair(rho, phi, A1, A2, T_L, T_E),
-                                     qd1, qd2, aM, aS, T)
+                                     aM, aS, T)
                       + c_L * interval_bound(rho, joint_pair(rho, phi, A1, A2, T0_L, no_torque),
-                                             qd1, qd2, aM, aS, T)
+                                             aM, aS, T)
                       + c_E * interval_bound(rho, joint_pair(rho, phi, A1, A2, no_torque,
-                                                             T_ff_E), qd1, qd2, aM, aS, T)
+                                                             T_ff_E), aM, aS, T)
                       + c_P * interval_bound(rho, joint_pair(rho, phi, A1, A2, T_coord_L,
-                                                             T_coord_E), qd1, qd2, aM, aS, T))
+                                                             T_coord_E), aM, aS, T))
             spent = c_L * s_L + c_E * s_E + c_P * s_P + s_X - recaptured
             c_U = flywheel.fund(1.0, beyond + spent, E_L + E_E + E_P)
             if c_U < 1.0:   # every action alike, so that no tank pays more than before
