@@ -70,6 +70,17 @@ def _signals_held():
             raise KeyboardInterrupt
 
 
+def _positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1 (``--workers``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
+
+
 def _named_after(diagram: Path) -> Path:
     """The file a run's default folder is named after: a run.json's own diagram."""
     if diagram.name == "run.json":
@@ -409,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--scheduler", metavar="ADDRESS|FILE",
                      help="tcp://host:port or scheduler file of a running Dask scheduler "
                           "(default: an embedded cluster)")
-    swp.add_argument("--workers", type=int,
+    swp.add_argument("--workers", type=_positive_int,
                      help="processes of the embedded cluster (2); with --scheduler, workers "
                           "to wait for (1)")
     swp.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")

@@ -42,8 +42,8 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.energy.checks import GROUP_CHECKS, GroupSeries
-from cosim.energy.evidence import (PASSED, UNVERIFIED, balance_blind, coupling_evidence,
-                                   status_of, summarize)
+from cosim.energy.evidence import (NOT_FINITE, PASSED, UNVERIFIED, balance_blind,
+                                   coupling_evidence, status_of, summarize)
 from cosim.energy.spec import AuditSpec, GroupAccount, PortAccount
 
 
@@ -172,6 +172,8 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
                                      {p: ports.spec[p].view for p in bond.ports},
                                      ports.algorithm)
         passed = _within(residual, bond.tolerance, net)
+        if not np.isfinite(residual):
+            evidence["blind"] = evidence["blind"] or NOT_FINITE
         out[bond.name] = {
             "ports": list(bond.ports),
             "sides": {"admittance": {"port": admittance, "view": ports.spec[admittance].view},
@@ -182,8 +184,8 @@ def _bond_entries(ports: _Ports, spec: AuditSpec, series: dict) -> dict:
             "peak_created_J": float(created[peak]), "peak_at_s": float(ports.times[peak]),
             "ecco": _ecco(ports, admittance, impedance, through),
             "checks": {"coupling": {
-                "status": status_of(passed, evidence["blind"]),
-                "passed": status_of(passed, evidence["blind"]) == PASSED,
+                "status": status_of(passed, evidence["blind"], residual),
+                "passed": status_of(passed, evidence["blind"], residual) == PASSED,
                 "evidence": evidence, "created_J": residual,
                 "fraction_of_through": _fraction(residual, through),
                 "fraction_of_net": _fraction(residual, net), "tolerance": bond.tolerance}},
@@ -264,14 +266,17 @@ def _block_entries(ports: _Ports, spec: AuditSpec) -> dict:
         # round-off in a block nothing crossed is not a 100 % residual.
         scale = max(through, abs(change), abs(lost), abs(source),
                     float(np.max(np.abs(stored))))
-        passed = _within(residual, block.tolerance, scale)
+        status = status_of(_within(residual, block.tolerance, scale), figure=residual)
+        evidence = _balance_evidence(ports, block)
+        if not np.isfinite(residual):
+            evidence["blind"] = NOT_FINITE
         out[block.name] = {
             "energy_in_J": energy_in, "supplied_J": source, "event_work_J": events,
             "stored_change_J": change, "dissipated_J": lost,
             "balance_residual_J": residual, "through_J": through,
             "balance_fraction": _fraction(residual, scale),
-            "checks": {"balance": {"status": status_of(passed), "passed": passed,
-                                   "evidence": _balance_evidence(ports, block),
+            "checks": {"balance": {"status": status, "passed": status == PASSED,
+                                   "evidence": evidence,
                                    "residual_J": residual,
                                    "fraction": _fraction(residual, scale),
                                    "tolerance": block.tolerance}},

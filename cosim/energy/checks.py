@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from cosim.energy.evidence import PASSED, closed_group_blind, status_of
+from cosim.energy.evidence import NOT_FINITE, PASSED, closed_group_blind, status_of
 from cosim.errors import choices, did_you_mean
 
 #: Keys every check's result has: ``passed`` (bool); ``margin_J``, the smallest over
@@ -117,7 +117,10 @@ class GroupCheck:
         missing = RESULT_KEYS - set(result)
         if missing:
             raise TypeError(f"group check '{self.name}' returned no {sorted(missing)}")
-        result.setdefault("status", status_of(result["passed"], result.get("blind")))
+        if not np.isfinite(result["margin_J"]):
+            result["blind"] = result.get("blind") or NOT_FINITE
+        result.setdefault("status", status_of(result["passed"], result.get("blind"),
+                                              result["margin_J"]))
         result["passed"] = result["status"] == PASSED
         return result
 

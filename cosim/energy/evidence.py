@@ -25,6 +25,8 @@ nothing:
 
 from __future__ import annotations
 
+import math
+
 PASSED, FAILED, UNVERIFIED = "passed", "failed", "unverified"
 STATUSES = (PASSED, FAILED, UNVERIFIED)
 
@@ -32,11 +34,17 @@ STATUSES = (PASSED, FAILED, UNVERIFIED)
 OWN_VIEWS = ("exact", "balance", "held")
 
 
-def status_of(passed: bool, blind: str | None = None) -> str:
-    """``unverified`` when there is a reason the check is blind, else passed / failed."""
-    if blind:
+def status_of(passed: bool, blind: str | None = None, figure: float = 0.0) -> str:
+    """``unverified`` when there is a reason the check is blind or its ``figure`` is not
+    a number (a recording with NaN or Inf in it), else passed / failed."""
+    if blind or not math.isfinite(figure):
         return UNVERIFIED
     return PASSED if passed else FAILED
+
+
+#: Why a check whose figure is NaN or Inf says nothing.
+NOT_FINITE = ("its figure is not a number: the recorded signals it reads hold NaN or Inf; "
+              "cure: find where they became non-finite (cosim run stops there itself)")
 
 
 def coupling_evidence(admittance: str, impedance: str, views: dict,

@@ -472,3 +472,34 @@ def test_cosim_info_prints_integers_as_integers_and_names_an_fmu_once(capsys):
     assert main(["info", str(ROOT / "diagrams" / "examples" / "msd.yaml")]) == 0
     out = capsys.readouterr().out
     assert "plant: FMU msd (FMI 2.0" in out and "msd msd" not in out
+
+
+def test_an_audit_of_a_recording_with_nan_says_unverified_not_pass(tmp_path, capsys):
+    """A CSV recording edited to hold NaN (an older run.json without file hashes): the
+    figures are NaN, so the checks are unverified with the reason, never PASS."""
+    out = tmp_path / "run"
+    assert main(["run", str(OSC), "--out", str(out), "--csv", "--quiet", "--no-report"]) == 0
+    capsys.readouterr()
+    df = pd.read_csv(out / "timeseries.csv")
+    df.loc[len(df) // 2:, "coupling.E_spring"] = np.nan   # the spring's own view of its port
+    df.to_csv(out / "timeseries.csv", index=False)
+    info = run_json(out)
+    del info["files"]
+    (out / "run.json").write_text(json.dumps(info))
+    assert main(["audit", str(out)]) == 0                 # no passivity check failed
+    assert main(["audit", str(out), "--strict"]) == 1
+    text = capsys.readouterr().out
+    assert re.search(r"^bond  plant_coupling  created nan J .*coupling UNVERIFIED", text,
+                     re.MULTILINE), text
+    audit = json.loads((out / "audit.json").read_text())
+    check = audit["bonds"]["plant_coupling"]["checks"]["coupling"]
+    assert check["status"] == "unverified" and "not a number" in check["evidence"]["blind"]
+    assert audit["blocks"]["coupling"]["checks"]["balance"]["status"] == "unverified"
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "two"])
+def test_sweep_workers_must_be_a_whole_number_of_at_least_one(workers, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", str(OSC), "--workers", workers])
+    assert info.value.code == 2
+    assert "--workers" in capsys.readouterr().err
