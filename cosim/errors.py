@@ -355,3 +355,7 @@ class SwapWarning(UserWarning):
 
 class RecordingSizeWarning(UserWarning):
     """The recording of a run would take a lot of memory."""
+
+
+class EventTimingWarning(UserWarning):
+    """A timed event falls between the samples of its block and acts at the next one."""

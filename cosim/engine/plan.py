@@ -37,7 +37,7 @@ from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import (
     CosimError, DiagramError, FmiCallError, FmuBuildError, FmuNotFoundError, Problem,
     ProblemCollector,
-    RecordingSizeWarning, SwapWarning, choices, did_you_mean,
+    EventTimingWarning, RecordingSizeWarning, SwapWarning, choices, did_you_mean,
 )
 from cosim.fmu.block import FmuBlock
 
@@ -405,6 +405,13 @@ class Plan:
             step = int(math.ceil((spec.at - self.start) / self.base_step - 1e-9))
             # A block sampling every k base steps sees the change at its next sample.
             step = -(-step // self.ratios[b]) * self.ratios[b]
+            acts = self.start + step * self.base_step
+            if not late and abs(acts - spec.at) > 1e-9 * self.base_step:
+                warnings.warn(EventTimingWarning(
+                    f"{where}: the event at {spec.at:g} s on '{spec.block}' takes effect at "
+                    f"{acts:g} s, the first sample of the block at or after it (base step "
+                    f"{self.base_step:g} s, the block every {self.ratios[b]} of them); "
+                    "put it on a sample to silence this"), stacklevel=2)
             if spec.parameter is not None:
                 names = [p.name for p in block.parameters]
                 if spec.parameter not in names:

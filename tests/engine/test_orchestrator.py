@@ -194,3 +194,31 @@ blocks:
 """)
     r = d.run()
     np.testing.assert_allclose(r["e.y"], np.sin(4 * np.pi * r.times), atol=1e-15)
+
+
+def test_an_event_between_samples_says_when_it_takes_effect():
+    """An event at 0.4 ms on a 1 ms grid acts at 1 ms: a located warning says so (and the
+    spring's stiffness does change at that sample, not before)."""
+    import warnings
+    from cosim.errors import EventTimingWarning
+    text = """
+time: {start: 0.0, stop: 0.01, step: 0.001}
+blocks:
+  mass: {type: Mass, parameters: {v0: 1.0}}
+  spring: {type: SpringDamper, parameters: {k: 100.0}}
+bonds:
+  - {between: [mass.flange, spring.flange]}
+events:
+  - {at: 0.0004, block: spring, parameter: k, value: 200.0}
+  - {at: 0.002, block: spring, parameter: k, value: 300.0}
+"""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = cosim.loads(text).run(engine="python")
+    timing = [w for w in caught if issubclass(w.category, EventTimingWarning)]
+    assert len(timing) == 1                      # the event on the grid says nothing
+    message = str(timing[0].message)
+    assert "0.0004 s" in message and "takes effect at 0.001 s" in message
+    assert ":9:" in message                      # the event's line in the YAML
+    works = [e["time_s"] for e in result.audit()["events"]]
+    assert works == [pytest.approx(0.001), pytest.approx(0.002)]
