@@ -24,6 +24,7 @@ import pytest
 from ruamel.yaml import YAML
 
 import cosim
+from cosim.errors import EventTimingWarning
 from cosim.teleop import flywheel
 from cosim.teleop import kinematics
 from cosim.teleop.controller import N_TANK, LeeLiController, control_law
@@ -526,10 +527,11 @@ def test_potential_field_keeps_the_slave_tip_near_its_region(tmp_path, on):
 
 
 def test_an_event_between_samples_keeps_the_grid_and_the_ledger(tmp_path):
-    r = cosim.load(free_diagram(tmp_path / "event.yaml", {"E_shape0": 20.0},
-                                master_q0=(0.35, 1.25), stop=0.5,
-                                events=[{"at": 0.1005, "block": "controller",
-                                         "parameter": "Kp", "value": [600.0, 300.0]}])).run()
+    with pytest.warns(EventTimingWarning, match="takes effect at 0.102 s"):
+        r = cosim.load(free_diagram(tmp_path / "event.yaml", {"E_shape0": 20.0},
+                                    master_q0=(0.35, 1.25), stop=0.5,
+                                    events=[{"at": 0.1005, "block": "controller",
+                                             "parameter": "Kp", "value": [600.0, 300.0]}])).run()
     assert r.ok, r.error
     s, _, before = supplies(r)
     kappa = np.asarray(r["controller.kappa_c"])
