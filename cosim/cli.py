@@ -136,7 +136,10 @@ def cmd_run(args) -> int:
                 try:
                     with _signals_held():   # the recording is written whole first
                         result.save(folder.staging, fmt)
-                    if result.record_every == 1:
+                    if result.record_every == 1 and len(result.times) < 2:
+                        print(f"no audit: the run recorded {len(result.times)} sample(s) "
+                              "before it stopped", file=sys.stderr)
+                    elif result.record_every == 1:
                         report = _audit_and_report(folder.staging, result.audit(), result.df,
                                                    result.run_info(), not args.no_report,
                                                    show=not args.quiet)

@@ -56,6 +56,10 @@ def audit_run(info: dict, df: pd.DataFrame) -> dict:
     if info.get("record_every", 1) != 1:
         raise RunFilesError("the audit needs every base step recorded; this run used "
                             f"record.every = {info['record_every']}")
+    if len(df) < 2:
+        raise RunFilesError(f"the run recorded {len(df)} sample(s) (status "
+                            f"{info.get('status')}: {info.get('error') or 'no error'}): an "
+                            "audit needs at least two")
     spec = AuditSpec.from_dict(info["audit_spec"])
     missing = sorted({c for p in spec.ports for c in p.held + p.moving} - set(df.columns))
     if missing:

@@ -209,3 +209,21 @@ def test_a_signal_while_saving_waits_until_the_recording_is_written(tmp_path, ca
     info = json.loads((out / "run.json").read_text())
     assert info["files"]["timeseries.parquet"]["sha256"]
     assert cosim.cli.main(["audit", str(out)]) == 0
+
+
+def test_an_fmu_that_fails_at_step_0_keeps_its_folder_and_shows_its_own_message(tmp_path,
+                                                                                   capsys):
+    """m = 0 makes the msd FMU refuse to initialise: no samples. The run used to end in
+    'internal error IndexError' in the audit with no folder; now the folder holds
+    run.json with the FMU's own log, and the audit says why there is nothing to audit."""
+    out = tmp_path / "run"
+    msd = ROOT / "diagrams" / "examples" / "msd.yaml"
+    assert main(["run", str(msd), "--set", "blocks.plant.parameters.m=0", "--out", str(out),
+                 "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "internal error" not in err and "mass m (vr 1) must be > 0" in err
+    assert "no audit: the run recorded 0 sample(s)" in err
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "failed" and "must be > 0" in info["error"]
+    assert main(["audit", str(out)]) == 2
+    assert "an audit needs at least two" in capsys.readouterr().err
