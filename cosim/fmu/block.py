@@ -131,9 +131,9 @@ class FmuBlock(Block):
         self.rtol = float(tolerance.get("relative", 1e-6))
         self.atol = float(tolerance.get("absolute", 1e-8))
         self._check_types()
-        given = {"stored": stored_energy, "dissipated": dissipated_energy,
-                 "supplied": supplied_energy, "passive_one_port": passive_one_port}
-        energy, ports = merge_energy({k: v for k, v in given.items() if v is not None},
+        declared = {"stored": stored_energy, "dissipated": dissipated_energy,
+                    "supplied": supplied_energy, "passive_one_port": passive_one_port}
+        energy, ports = merge_energy({k: v for k, v in declared.items() if v is not None},
                                      ports, dict(vectors or {}),
                                      read_energy_annotation(self.fmu_path),
                                      self.fmu_path.name)
