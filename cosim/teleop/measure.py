@@ -24,7 +24,7 @@ DELAY_AT = {"contact_delay_35ms": 5.5, "contact_delay_350ms": 5.5,
             "model_uncertainty_delay_35ms": 5.5, "no_passive_implementation": 5.5}
 #: When the human lets go in each experiment [s] (the end of its contact).
 RELEASE = {"contact_static": 4.0, "model_uncertainty": 4.0, "contact_delay_35ms": 11.5,
-           "contact_delay_350ms": 23.5, "model_uncertainty_delay_35ms": 11.5,
+           "contact_delay_350ms": 39.5, "model_uncertainty_delay_35ms": 11.5,
            "no_passive_implementation": 11.5}
 
 

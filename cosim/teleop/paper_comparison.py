@@ -9,6 +9,12 @@ without the section). The section and the controller's parameters are taken
 from ``run.json`` (keys ``paper`` and ``parameters``) when it carries them, else
 from the diagram file read again with the run's overrides (a note says so when
 the file changed since the run: :attr:`cosim.report.inputs.ReportInputs.diagram`).
+
+Each row ends with a verdict (:func:`verdict`): ``agrees`` where the paper's number
+is met within :data:`AGREEMENT` (or its inequality, ``">= 2"``, holds on every
+link), ``differs`` where not, ``not compared`` where the paper gives a text or
+nothing. With the section's ``onset``, times are compared since the delay came
+on, the paper's and ours each from its own onset.
 """
 
 from __future__ import annotations
@@ -23,6 +29,78 @@ _PAPER_OPTIONS = ("contact_end", "after", "window_s", "threshold_fraction", "thr
 _CONTROLLER_PARAMETERS = ("rho", "master_model", "slave_model", "D_max")
 #: Intervals shown per cell before "and N more".
 _SHOWN_INTERVALS = 6
+#: Relative difference from the paper's number within which a figure agrees.
+AGREEMENT = 0.25
+#: The quantities that are times of the run [s], compared since the onset when known.
+TIMES = ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "p_final_off_s")
+_INEQUALITY = ((">=", lambda a, b: a >= b), ("<=", lambda a, b: a <= b),
+               (">", lambda a, b: a > b), ("<", lambda a, b: a < b))
+
+
+def our_onset(paper: dict | None, run: dict | None) -> float | None:
+    """When the delay came on in the run [s]: the first recorded timed event on the
+    paper section's ``onset.block``; None without an ``onset`` or such an event."""
+    block = ((paper or {}).get("onset") or {}).get("block")
+    times = [e["time_s"] for e in (run or {}).get("events") or () if e.get("block") == block]
+    return min(times) if block and times else None
+
+
+def _first_time(value) -> float | None:
+    """The first time of a measured time quantity: a time, or the start of intervals."""
+    if _is_intervals(value):
+        return float(value[0][0]) if value else None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def verdict(key: str, ours, claim, onsets: tuple | None = None) -> str:
+    """Whether a measured quantity meets what the paper says of it.
+
+    Parameters
+    ----------
+    key : str
+        The quantity (:data:`QUANTITIES`).
+    ours
+        Its measured value: a number, one per link, intervals, or None (never).
+    claim
+        The paper's: a number, an inequality text (``">= 2"``), another text, None.
+    onsets : (float, float), optional
+        (ours, the paper's) onset [s]: times are compared since each.
+
+    Returns
+    -------
+    str
+        ``"agrees"``, ``"differs"`` or ``"not compared"``.
+    """
+    if claim is None:
+        return "not compared"
+    if ours is None and key not in TIMES:   # not measurable on this run
+        return "not compared"
+    if isinstance(claim, str):
+        if claim == "never":
+            return "agrees" if ours is None or ours == [] else "differs"
+        if ours is None:
+            return "not compared"
+        for sign, holds in _INEQUALITY:
+            if claim.strip().startswith(sign):
+                try:
+                    bound = float(claim.strip()[len(sign):])
+                except ValueError:
+                    return "not compared"
+                values = ours if isinstance(ours, (list, tuple)) else [ours]
+                return "agrees" if all(holds(float(v), bound) for v in values) else "differs"
+        return "not compared"
+    if not isinstance(claim, (int, float)):
+        return "not compared"
+    if key in TIMES:
+        ours = _first_time(ours)
+        if ours is None:
+            return "differs"
+        if onsets is not None:
+            ours, claim = ours - onsets[0], claim - onsets[1]
+    values = ours if isinstance(ours, (list, tuple)) else [ours]
+    scale = max(abs(float(claim)), 1e-12)
+    return "agrees" if all(abs(float(v) - claim) <= AGREEMENT * scale for v in values) \
+        else "differs"
 
 
 def _controller_parameters(given: dict) -> dict:
@@ -59,8 +137,10 @@ def paper_comparison(controller: str, inputs: ReportInputs) -> dict:
     # the controller's models (its parameters over its defaults) give the link lengths
     options = {k: mine[k] for k in _PAPER_OPTIONS if mine and mine.get(k) is not None}
     ours = paper_figures(inputs.df, controller, run=inputs.run, parameters=given, **options)
+    onset = our_onset(mine, inputs.run)
+    onsets = (onset, float(mine["onset"]["paper_s"])) if onset is not None else None
     return {"ours": ours, "paper": mine, "claims": dict((mine or {}).get("claims") or {}),
-            "notes": list(context.notes)}
+            "onsets": onsets, "notes": list(context.notes)}
 
 
 def _intervals_text(value: list) -> str:
@@ -85,6 +165,8 @@ def ours_text(key: str, value, basis: dict) -> str:
         return "never" if key.endswith("_empty_s") else "n/a"
     if key in ("unstable_s", "p_off_s"):
         return _intervals_text(value)
+    if key == "p_final_off_s" and value is None:
+        return "p on at the end"
     if isinstance(value, (list, tuple)):
         return ", ".join(fmt(v) for v in value)
     return fmt(value)
@@ -106,18 +188,40 @@ def claim_text(value) -> str:
 _UNITS = {"s": "s", "deg": "deg (link 1, link 2)", "-": "-"}
 
 
+def _since(key: str, value, claim, onsets: tuple | None) -> tuple[str, str]:
+    """The time quantity ``key``'s first time since each onset [s], as cells."""
+    if onsets is None or key not in TIMES:
+        return "", ""
+    first = _first_time(value)
+    ours = fmt(first - onsets[0]) if first is not None else ""
+    theirs = fmt(claim - onsets[1]) if isinstance(claim, (int, float)) else ""
+    return ours, theirs
+
+
 def comparison_table(entry: dict) -> tuple[list, list]:
-    """(header, rows) of one controller's paper comparison: ours | the paper's."""
-    ours, claims = entry["ours"], entry["claims"]
+    """(header, rows) of one controller's paper comparison: ours | the paper's | verdict,
+    with the times since each onset where the section gives one."""
+    ours, claims, onsets = entry["ours"], entry["claims"], entry.get("onsets")
     with_paper = entry["paper"] is not None
     figure = (entry["paper"] or {}).get("figure")
-    header = ["quantity", "unit", "ours"] + (
-        [f"paper ({figure})" if figure else "paper"] if with_paper else []) + ["definition"]
+    paper_column = f"paper ({figure})" if figure else "paper"
+    header = ["quantity", "unit", "ours"]
+    if with_paper:
+        header += [paper_column]
+        if onsets is not None:
+            header += [f"ours since onset ({fmt(onsets[0])} s)",
+                       f"paper since onset ({fmt(onsets[1])} s)"]
+        header += ["verdict"]
+    header += ["definition"]
     rows = []
     for key, unit, definition in QUANTITIES:
         row = [key, _UNITS.get(unit, unit), ours_text(key, ours.get(key), ours["basis"])]
         if with_paper:
-            row.append(claim_text(claims.get(key)))
+            claim = claims.get(key)
+            row.append(claim_text(claim))
+            if onsets is not None:
+                row += list(_since(key, ours.get(key), claim, onsets))
+            row.append(verdict(key, ours.get(key), claim, onsets))
         rows.append(row + [definition])
     return header, rows
 

@@ -43,6 +43,10 @@ QUANTITIES = (
     ("p_off_s", "s",
      "intervals [first, last sample] over the whole run in which the switching p(t) (69) "
      "is below p_off_below (0.5): the feedforward cancellation is off"),
+    ("p_final_off_s", "s",
+     "start of the last p_off_s interval when it lasts to the end of the contact phase: "
+     "from then on the feedforward cancellation stays off (the paper's 'the shape "
+     "flywheel falls below the threshold'); None if p is on when the contact ends"),
     ("qE_max_deg", "deg",
      "per link, max |qE_i| of the coordination error (7) over the settled window"),
     ("qE_final_deg", "deg",
@@ -331,6 +335,15 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
     settled = (t >= after) & (t <= contact_end)
     final = (t >= contact_end - final_s) & (t < contact_end) & (t >= start)
     basis["final_window_s"] = [max(start, contact_end - final_s), contact_end]
+
+    # p_final_off_s: the p-off interval that holds at the contact's last sample
+    if out.get("p_off_s") is not None:
+        last = float(t[np.flatnonzero(t < contact_end)[-1]]) if (t < contact_end).any() \
+            else float(t[0])
+        holding = [a for a, b in out["p_off_s"] if a <= last <= b]
+        out["p_final_off_s"] = holding[0] if holding else None
+    else:
+        unavailable["p_final_off_s"] = unavailable.get("p_off_s", "p_off_s unavailable")
 
     # unstable_s
     median = float(np.median(f2[in_contact])) if in_contact.any() else 0.0

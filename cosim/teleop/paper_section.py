@@ -13,6 +13,9 @@ comparison of :mod:`cosim.teleop.paper_comparison`); the simulation ignores it::
       window_s: 0.5                  # [s] optional: the instability window
       threshold_fraction: 0.1        # optional: instability threshold, fraction of median
       threshold_min_N: 2.0           # [N] optional: ... and its floor
+      onset:                         # optional: compare times since the delay came on
+        paper_s: 4.0                 # [s] when the paper's delay switched on
+        block: sensing_delay         # the block whose first timed event is ours
       claims:                        # what the paper says, per quantity
         unstable_s: "3.5-6.5 s"      # a number, a text, [lo, hi] or [[t0, t1], ...]
         locked_empty_s: 6.5
@@ -22,8 +25,13 @@ comparison of :mod:`cosim.teleop.paper_comparison`); the simulation ignores it::
 
 The claim keys are those of :data:`cosim.teleop.paper_figures.QUANTITIES`
 (``unstable_s``, ``locked_empty_s``, ``shape_empty_s``, ``p_off_s``,
-``qE_max_deg``, ``qE_final_deg``, ``force_ratio``, ``predicted_ratio``); an
-unknown one is an error with a did-you-mean. The options are the arguments of
+``p_final_off_s``, ``qE_max_deg``, ``qE_final_deg``, ``force_ratio``, ``predicted_ratio``); an
+unknown one is an error with a did-you-mean. A claim may also be an inequality
+text, ``">= 2"``. With ``onset``, the times (``unstable_s``, ``*_empty_s``,
+``p_off_s``, ``p_final_off_s``) are compared as times since the delay switched on: the paper's
+since ``onset.paper_s``, ours since the first timed event on ``onset.block``
+(the onsets differ: the paper's operator switched the delay on when the contact
+had settled, ours at a fixed time). The other options are the arguments of
 :func:`cosim.teleop.paper_figures.paper_figures` of the same name. Like every
 mapping, a ``paper:`` section merges over an included file's: claims the
 including file does not restate are inherited. The teleop plugin registers
@@ -59,6 +67,9 @@ PAPER_SECTION = {
         "window_s": {"type": "number", "exclusiveMinimum": 0},
         "threshold_fraction": {"type": "number", "minimum": 0},
         "threshold_min_N": {"type": "number", "minimum": 0},
+        "onset": {"type": "object", "additionalProperties": False,
+                  "required": ["paper_s", "block"],
+                  "properties": {"paper_s": _number, "block": {"type": "string"}}},
         "claims": {"type": "object", "additionalProperties": False,
                    "properties": {key: CLAIM for key in KEYS}},
     },

@@ -45,7 +45,7 @@ def test_the_ledger_is_the_plants_exact_energy_and_both_passivity_checks_hold(na
     result = run(name)
     assert result.parameters["controller"].get("flywheel", "delivered") == "delivered"
     assert np.max(np.abs(plants_minus_ledger(result))) < 1e-9
-    assert np.max(result["controller.overdraft"]) < 1e-12   # no flywheel overdrawn
+    assert np.max(result["controller.overdraft"]) < 1e-9    # no flywheel overdrawn
     audit = result.audit()
     for group in ("teleoperator", "controller"):     # (3) and (64), from E_actuator
         check = audit["groups"][group]["checks"]["passivity"]

@@ -33,9 +33,8 @@ def test_static_contact_with_accurate_sensing_coordinates_and_scales_force(stati
     assert static.passed
 
 
-@pytest.mark.parametrize("name", ["contact_delay_35ms", "contact_delay_350ms"])
-def test_a_sensing_delay_destabilises_the_contact_until_the_flywheels_stop_funding_it(name):
-    fig = figures(name)
+def test_a_sensing_delay_destabilises_the_contact_until_the_flywheels_stop_funding_it():
+    fig = figures("contact_delay_35ms")
     assert fig.spread_after_N > 1.5 * fig.spread_before_N     # it oscillates
     assert fig.drained_s is not None and fig.drained_s > 3.5  # the locked flywheel drains
     assert fig.spread_end_N < 0.1 * fig.spread_after_N        # and the oscillation dies
@@ -128,19 +127,31 @@ def test_fig8_milder_forcing_drains_the_flywheel_more_slowly_and_stays_unstable_
     assert drained["mild"] > drained["aggressive"]
 
 
-def test_fig9_the_350ms_contact_has_the_first_phase_and_the_shape_flywheel_does_not_drain():
-    """The first phase of Fig. 9 (unstable until the locked flywheel is empty, then
-    stable); the second (the shape flywheel drained by the delayed feedforward) does not
-    happen here: the shape flywheel ends with more than it started (it recaptures damping),
-    as experiments/README.md and experiments/fig9_sweep.py explain."""
+@pytest.mark.slow
+def test_fig9_the_350ms_contact_goes_through_both_phases_and_stays_passive():
+    """Fig. 9: the inertia scaling destabilises the contact until the locked flywheel is
+    empty; the delayed feedforward keeps it unstable while it drains the shape flywheel;
+    once that falls below region C's threshold p(t) stays 0 and the contact is stable
+    again, with >= 2 deg of coordination error on both links. Passive throughout, from
+    the plants' own integrals (the delivered flywheels)."""
     r = run("contact_delay_350ms")
+    end = measure.RELEASE["contact_delay_350ms"]
     held = mean_force(r, SWITCH - 0.5, SWITCH)
-    unstable = measure.unstable_windows(r, SWITCH, 23.5, 0.2 * held)
-    empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
-    assert unstable and empty is not None and unstable[0] < empty < unstable[-1] + 0.5
-    assert measure.spread_N(r, 22.5, 23.5) < 0.05 * held
-    shape = r["controller.E_shape"]
-    assert shape.min() >= 0.99 * shape[0] and shape[-1] > shape[0]
+    unstable = measure.unstable_windows(r, SWITCH, end, 0.2 * held)
+    locked = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
+    assert unstable and locked is not None and unstable[0] < locked    # first phase
+    assert unstable[-1] > locked + 5.0                                  # second phase
+    t, shape, p = r.times, r["controller.E_shape"], r["controller.p"]
+    during = (t > locked) & (t < unstable[-1] + 0.5)
+    assert shape[during].min() < 0.1 * shape[0]                         # drained by it
+    figures_ = paper_figures(r.df, run=r.run_info(), contact_end=end, after=3.0)
+    off = figures_["p_final_off_s"]
+    assert off is not None and locked < off < end - 5.0                 # p = 0 for good
+    assert np.all(p[(t >= off) & (t < end)] == 0.0)
+    assert measure.spread_N(r, end - 2.0, end) < 0.05 * held            # stable again
+    assert min(figures_["qE_final_deg"]) >= 2.0                         # coordination lost
+    for group in ("teleoperator", "controller"):
+        assert r.audit()["groups"][group]["checks"]["passivity"]["status"] == "passed"
 
 
 @pytest.mark.slow

@@ -48,7 +48,8 @@ def synthetic(columns: dict | None = None, stop: float = 10.0) -> pd.DataFrame:
 
 
 def test_every_quantity_is_documented_and_known_to_the_schema():
-    assert KEYS == ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "qE_max_deg",
+    assert KEYS == ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "p_final_off_s",
+                    "qE_max_deg",
                     "qE_final_deg", "force_ratio", "predicted_ratio", "F_E_max_Nm")
     assert tuple(PAPER_SECTION["properties"]["claims"]["properties"]) == KEYS
     assert all(unit and len(definition) > 40 for _, unit, definition in QUANTITIES)

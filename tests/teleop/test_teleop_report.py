@@ -158,9 +158,13 @@ def test_a_teleop_report_compares_with_the_paper(teleop_paper, tmp_path):
     md = md_path.read_text()
     title = "Paper comparison, controller: ours vs the paper's Fig. 5"
     table = _table(md, title)
-    assert table["header"] == ["quantity", "unit", "ours", "paper (Fig. 5)", "definition"]
+    assert table["header"] == ["quantity", "unit", "ours", "paper (Fig. 5)", "verdict",
+                               "definition"]
     ours = paper_figures(result.df, run=run, parameters=LEE_LI_PARAMETERS, after=1.6,
                          contact_end=2.5)
+    ratio_agrees = abs(ours["force_ratio"] - 6.2) <= 0.25 * 6.2
+    assert table["force_ratio"][3] == ("agrees" if ratio_agrees else "differs")
+    assert table["locked_empty_s"][3] == "not compared"       # the paper states nothing
     assert 1.0 < ours["basis"]["contact_start_s"] < 1.2 and ours["force_ratio"] > 0
     assert set(table) - {"header"} == set(KEYS)
     assert table["force_ratio"][1:3] == [fmt(ours["force_ratio"]), "6.2"]
