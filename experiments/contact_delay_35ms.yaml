@@ -1,10 +1,10 @@
 # Fig. 7: static hard contact, potential field and PVFC off (the controller's
 # defaults), a 35 ms delay on both force sensors (master and slave, as in Section
 # VI-B) switched on at 5.5 s, once the contact has settled: the contact force's
-# peak-to-peak over the 0.5 s before the switch is 0.04 N, under 5 % of the 49 N it
-# holds (tests/test_experiments_contact.py checks it). What the paper reports, and
-# this run shows: the contact goes unstable, the locked flywheel drains through the
-# inertia scaling (empty at 8.3 s; the paper: about 6.5 s), the contact is stable
+# peak-to-peak over the 0.5 s before the switch is under 5 % of the force it holds
+# (tests/experiments/test_experiments_contact.py checks it). What the paper reports,
+# and this run shows (experiments/README.md gives the measured figures): the contact
+# goes unstable, the locked flywheel drains through the inertia scaling, the contact is stable
 # again once it is empty, p(t) = 1 throughout (the shape flywheel keeps funding the
 # feedforward), |qE| < 0.5 deg for both links, the force scaling that of the statics.
 include: contact_static.yaml

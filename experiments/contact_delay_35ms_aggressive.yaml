@@ -1,6 +1,6 @@
 # Fig. 8, below: the 35 ms delayed contact of contact_delay_35ms.yaml with the operator
 # pushing harder: the hand reaches 60 mm up instead of 35 mm, so the slave holds the
-# wall with 90 N instead of 49 N. The instability is more aggressive: the locked
+# wall with about twice the force (experiments/README.md gives it). The instability is more aggressive: the locked
 # flywheel drains faster and the contact is stable again sooner.
 include: contact_delay_35ms.yaml
 description: 35 ms delay on both sensors, aggressive forcing (90 N at the wall)

@@ -1,6 +1,6 @@
 # Fig. 8, above: the 35 ms delayed contact of contact_delay_35ms.yaml with the operator
 # pushing less: the hand reaches 15 mm up instead of 35 mm, so the slave holds the wall
-# with 16 N instead of 49 N. The instability is milder: the locked flywheel drains
+# with about a third of the force (experiments/README.md gives it). The instability is milder: the locked flywheel drains
 # more slowly and the contact stays unstable longer before it is stable again, so the
 # run is longer: the hand holds until 17.5 s.
 include: contact_delay_35ms.yaml

@@ -37,18 +37,17 @@ blocks:
       gamma: 17.776               # [1/s]
       delta_v: 0.19926            # [sqrt(kg) m]
       epsilon: 28.360             # [1/s]
-      # - D_max >= |F_E + T_PE| at every sample (40): 35.7 N m is the largest the 35 ms
-      #   experiment produces (19.1 N m in static contact at 48.9 N); 50 N m leaves 40 %.
+      # - D_max >= |F_E + T_PE| at every sample (40), with a margin over the largest the
+      #   35 ms experiment produces (experiments/README.md states it).
       D_max: 50.0                 # [N m]
-      # - Shape flywheel (78): with these constants region C needs 9.9 J at the largest
-      #   Lyapunov value of the 35 ms experiment (V = 0.122 J); 15 J keeps p(t) = 1.
+      # - Shape flywheel (78): 1.5 times what region C needs at the largest Lyapunov
+      #   value of the 35 ms experiment (experiments/README.md); it keeps p(t) = 1.
       E_shape0: 15.0              # [J]
       # - The locked flywheel keeps the testbed's 2 J: the episode the paper shows (the
       #   inertia scaling draining it until the contact is stable again) needs it to empty.
   wall:
-    # Wall damping 100 N s/m: with the gains above the static contact settles (its force
-    # ringing below 1 N by 3.5 s, below 0.2 N by 5 s), also with the controller's models
-    # 20 % off (model_uncertainty.yaml; at 60 N s/m that contact rings at 100 N for
-    # seconds), yet a 35 ms sensing delay destabilises it (at 150 N s/m the instability
-    # grows so slowly that the locked flywheel lasts until 10 s).
+    # Wall damping 100 N s/m: with the gains above the static contact settles, yet a
+    # 35 ms sensing delay destabilises it; less damping lets it ring, more lets the
+    # delayed instability grow too slowly (experiments/README.md, the constants' table,
+    # gives the measured figures).
     parameters: {damping: 100.0}

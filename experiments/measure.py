@@ -3,7 +3,9 @@
 Run: python experiments/measure.py [--coupling METHOD] [NAME ...]
 (default: every contact experiment, the contact bond under zoh as the YAML says);
 python experiments/measure.py --verdicts prints the rows of experiments/README.md's
-table of coupling verdicts.
+table of coupling verdicts; --figures checks every figure experiments/README.md and
+the experiments' YAML state about a run (experiments/figures.py) and prints those
+that are off, --figures --write rewrites them with the measured numbers.
 
 For each experiment it prints the coordination error in static contact, the
 Cartesian force ratio against the static prediction from rho and the two
@@ -20,6 +22,7 @@ import argparse
 from pathlib import Path
 
 import cosim
+import figures
 from cosim.teleop import measure
 
 HERE = Path(__file__).resolve().parent
@@ -52,42 +55,28 @@ def main(names: list[str], coupling: str = "zoh") -> None:
               f"{bond['residual_J'] / bond['net_J']:+.3%} of its net transfer")
 
 
-#: The experiments of experiments/README.md's table of coupling verdicts, in its order.
-VERDICT_TABLE = ["contact_static", "contact_delay_35ms", "contact_delay_35ms_mild",
-                 "contact_delay_35ms_aggressive", "contact_delay_350ms", "model_uncertainty",
-                 "model_uncertainty_delay_35ms", "no_passive_implementation", "tool_rendering",
-                 "pvfc_energy"]
-
-#: How a status reads in the table.
-WORDS = {"passed": "pass", "failed": "FAIL", "unverified": "unverified"}
-
-
-def verdict_row(name: str) -> str:
-    """One row of the table of coupling verdicts: the two passivity margins [J], each
-    bond's created energy with its share of the net transfer and its status, and each
-    block's balance (share of the energy through) or its unverified balance."""
-    audit = run(name).audit()
-    margins = ", ".join(f"{audit['groups'][g]['checks']['passivity']['margin_J']:.4g}"
-                        for g in ("teleoperator", "controller"))
-    bonds = "; ".join(
-        f"{bond} {b['residual_J']:+.3g} J ({100 * b['checks']['coupling']['fraction_of_net']:.2g}"
-        f" %) {WORDS[b['checks']['coupling']['status']]}" for bond, b in audit["bonds"].items())
-    blocks = ", ".join(
-        f"{block} unverified" if b["balance_residual_J"] is None else
-        f"{block} {100 * b['balance_fraction']:.2g} % {WORDS[b['checks']['balance']['status']]}"
-        for block, b in audit["blocks"].items())
-    return f"| `{name}` | {margins} | {bonds} | {blocks} |"
-
-
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*")
     parser.add_argument("--coupling", choices=["zoh", "nepce", "passivity"], default="zoh")
     parser.add_argument("--verdicts", action="store_true",
                         help="print experiments/README.md's table of coupling verdicts")
+    parser.add_argument("--figures", action="store_true",
+                        help="check the figures the documents state against fresh runs")
+    parser.add_argument("--write", action="store_true",
+                        help="with --figures: rewrite the documents with the measured figures")
     args = parser.parse_args()
     if args.verdicts:
-        for name in args.names or VERDICT_TABLE:
-            print(verdict_row(name))
+        runs = figures.Runs()
+        for name in args.names or figures.VERDICT_TABLE:
+            print(figures.verdict_row(name)(runs))
+    elif args.figures and args.write:
+        print(f"{figures.write(HERE.parent)} document(s) rewritten")
+    elif args.figures:
+        wrong = figures.mismatches(HERE.parent)
+        for entry, problem in wrong:
+            print(f"{entry.document}: {problem}")
+        print(f"{len(figures.STATED) - len(wrong)} of {len(figures.STATED)} stated figures hold")
+        raise SystemExit(1 if wrong else 0)
     else:
         main(args.names, args.coupling)
