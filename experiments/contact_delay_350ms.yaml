@@ -36,8 +36,9 @@ paper:
     shape_empty_s: below the threshold, not empty
     p_off_s: several switchings around 30 s, then off
     p_final_off_s: 30
-    # (no qE_max_deg: the paper states no bound of the error during the instability;
-    # its Fig. 9 plot of the coordination error spans -1 to 2.5 deg)
+    # the paper states no bound of the error during the instability (its Fig. 9 plot
+    # of the coordination error spans -1 to 2.5 deg): null drops the static one
+    qE_max_deg: null
     qE_final_deg: ">= 2"          # "drastically degraded coordination (>= 2 deg)"
     force_ratio: 6.1
     predicted_ratio: 5.6

@@ -4,14 +4,14 @@ The paper's 350 ms experiment has two unstable phases: the inertia scaling until
 the locked flywheel is empty (4-13 s), then the delayed feedforward cancellation
 until the shape flywheel falls below its threshold (about 30 s), after which
 p(t) = 0 and the contact is stable with >= 2 deg of coordination error.
-contact_delay_350ms.yaml reproduces the first phase only. This script runs it
-(both sensors delayed 350 ms from 5.5 s, 40 s long) over the constants the paper
-does not give: the shape-system bandwidth (coordination gains, scaled from the
-experiment's 5 / 10 Hz at zeta = 1), the shape flywheel's initial energy and
-D_max (which sizes region C), and prints for each point when each flywheel
-emptied, whether the contact was unstable after the locked flywheel emptied
-(the second phase), when p(t) first went to 0, and the largest |qE| after the
-impact transient.
+contact_delay_350ms.yaml shows both with the testbed's soft gains and D_max =
+0.5 N m. This script runs it (both sensors delayed 350 ms from 5.5 s, 40 s long)
+over the constants the paper does not give: the shape-system bandwidth
+(coordination gains at zeta = 1, region C constants derived for them), the shape
+flywheel's initial energy and D_max (which sizes region C), and prints for each
+point when each flywheel emptied, whether the contact was unstable after the
+locked flywheel emptied (the second phase), when p(t) first went to 0, and the
+largest |qE| after the impact transient.
 
 Run: python experiments/fig9_sweep.py
 """
