@@ -13,9 +13,9 @@ of prose that states the figure, numbers formatted as the document states them.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -90,14 +90,28 @@ def intervals(spans, digits: int = 2) -> str:
     return " and ".join(f"{a:.{digits}f}-{b:.{digits}f} s" for a, b in spans)
 
 
+def locked_empty(r) -> float | None:
+    """When the locked flywheel first holds < 1 mJ after the delay came on [s]."""
+    return measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
+
+
+def discharged(r, column: str) -> float:
+    """What a flywheel ``column`` held when the delay came on, less its lowest since [J]."""
+    k = np.searchsorted(r.times, SWITCH)
+    return float(r[column][k]) - float(r[column][k:].min())
+
+
+def drain_rate(r, empty: float) -> float:
+    """The locked flywheel's mean drain from the delay's onset to ``empty`` [J/s]."""
+    return float(r["controller.E_locked"][np.searchsorted(r.times, SWITCH)]) / (empty - SWITCH)
+
+
 def locked_drain(runs: Runs, name: str) -> str:
     """What the locked flywheel lost after the switch, how fast, and when it emptied."""
     r = runs(name)
-    empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
-    E = r["controller.E_locked"]
-    at_switch = float(E[np.searchsorted(r.times, SWITCH)])
-    return (f"{at_switch - float(E[-1]):.2f} J drained in {empty - SWITCH:.1f} s "
-            f"({at_switch / (empty - SWITCH):.2f} J/s), empty at {empty:.2f} s")
+    empty = locked_empty(r)
+    return (f"{discharged(r, 'controller.E_locked'):.2f} J drained in {empty - SWITCH:.1f} s "
+            f"({drain_rate(r, empty):.2f} J/s), empty at {empty:.2f} s")
 
 
 def qE_after_transient(r, end: float) -> np.ndarray:
@@ -200,7 +214,7 @@ def wall_soft(runs: Runs) -> str:
 
 def wall_stiff(runs: Runs) -> str:
     r = runs("contact_delay_35ms", **{"blocks.wall.parameters.damping": 150.0})
-    empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
+    empty = locked_empty(r)
     return (f"at 150 N s/m the instability grows so slowly that the locked flywheel lasts "
             f"until {empty:.1f} s" if empty else
             "at 150 N s/m the instability grows so slowly that the locked flywheel never empties")
@@ -268,11 +282,9 @@ def fig8_row(runs: Runs) -> str:
         force = f"{mean_force(runs(name), SWITCH - 0.5, SWITCH):.0f} N at the wall"
         spans = [s for s in runs.paper(name)["unstable_s"] if s[1] > SWITCH]
         r = runs(name)
-        empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
-        E = r["controller.E_locked"]
-        rate = float(E[np.searchsorted(r.times, SWITCH)]) / (empty - SWITCH)
+        empty = locked_empty(r)
         parts.append(f"{force}: unstable {intervals(spans)} ({spans[-1][1] - spans[0][0]:.1f} s), "
-                     f"locked flywheel empty at {empty:.2f} s ({rate:.2f} J/s)")
+                     f"locked flywheel empty at {empty:.2f} s ({drain_rate(r, empty):.2f} J/s)")
     return "; ".join(parts)
 
 
@@ -285,9 +297,8 @@ def fig8_settling(runs: Runs) -> str:
 def fig9_first(runs: Runs) -> str:
     ours = runs.paper("contact_delay_350ms")
     r = runs("contact_delay_350ms")
-    E = r["controller.E_locked"]
     empty = ours["locked_empty_s"]
-    rate = float(E[np.searchsorted(r.times, SWITCH)]) / (empty - SWITCH)
+    rate = drain_rate(r, empty)
     start = ours["unstable_s"][0][0]
     return (f"unstable from {start:.2f} s ({start - SWITCH:.1f} s after the switch), locked "
             f"flywheel empty at {empty:.2f} s ({rate:.2f} J/s)")
@@ -317,22 +328,18 @@ def fig9_since_onset(runs: Runs) -> str:
 
 def fig9_discharged(runs: Runs) -> str:
     r = runs("contact_delay_350ms")
-    k = np.searchsorted(r.times, SWITCH)
-    locked = float(r["controller.E_locked"][k]) - float(r["controller.E_locked"].min())
-    shape = float(r["controller.E_shape"][k]) - float(r["controller.E_shape"].min())
+    locked, shape = discharged(r, "controller.E_locked"), discharged(r, "controller.E_shape")
     return f"discharges {locked:.2f} J from the locked flywheel and {shape:.1f} J from the shape one"
 
 
 def fig7_discharged(runs: Runs) -> str:
-    r = runs("contact_delay_35ms")
-    k = np.searchsorted(r.times, SWITCH)
-    locked = float(r["controller.E_locked"][k]) - float(r["controller.E_locked"].min())
+    locked = discharged(runs("contact_delay_35ms"), "controller.E_locked")
     return f"the 35 ms run discharges {locked:.2f} J from its locked flywheel"
 
 
 def fig7_ten_joules(runs: Runs) -> str:
     r = runs("contact_delay_35ms", **{C + "E_locked0": 10.0})
-    empty = measure.first_time(r, "controller.E_locked", 1e-3, SWITCH)
+    empty = locked_empty(r)
     qE = qE_after_transient(r, measure.RELEASE["contact_delay_35ms"])
     p_on = bool(np.all(r["controller.p"][r.times > 0.1] == 1.0))
     when = f"empties it at {empty:.2f} s" if empty else "never empties it"
@@ -456,7 +463,7 @@ def sweep_paragraph(runs: Runs) -> str:
         m = [audit["groups"][g]["checks"]["passivity"] for g in ("teleoperator", "controller")]
         rows.append({"delay": delay, "eta": eta, "margins": [c["margin_J"] for c in m],
                      "passed": all(c["status"] == "passed" for c in m),
-                     "empty": measure.first_time(r, "controller.E_locked", 1e-3, SWITCH),
+                     "empty": locked_empty(r),
                      "qE": float(qE_after_transient(r, measure.RELEASE["contact_delay_35ms"]).max()),
                      "contact": audit["bonds"]["contact"]["checks"]["coupling"]["status"],
                      "control": all(audit["bonds"][b]["checks"]["coupling"]["status"] == "passed"

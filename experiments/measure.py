@@ -21,8 +21,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import cosim
 import figures
+
+import cosim
 from cosim.teleop import measure
 
 HERE = Path(__file__).resolve().parent
