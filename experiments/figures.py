@@ -1,5 +1,5 @@
-"""Every figure experiments/README.md and the contact experiments' YAML comments state
-about a run, with the function that measures it (:mod:`prose` finds and checks them).
+"""Every figure experiments/README.md and the experiments' YAML comments state about a
+run, with the function that measures it (:mod:`prose` finds and checks them).
 
 Run: ``python experiments/measure.py --figures`` checks every stated figure against
 fresh runs and prints what is off; ``--figures --write`` rewrites the documents with
@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import cosim
+from cosim.teleop import guidance_measure as guidance
 from cosim.teleop import measure, tuning
 from cosim.teleop.controller import LeeLiController
 from cosim.teleop.paper_figures import paper_figures
@@ -49,6 +50,11 @@ class Runs:
         """The controller's parameters as the run used them (its defaults included)."""
         given = self(name, **overrides).parameters["controller"]
         return {**{p.name: p.default for p in LeeLiController.parameters}, **given}
+
+    def guidance(self, name: str, **overrides) -> guidance.GuidanceRun:
+        """A guidance experiment's run (:mod:`cosim.teleop.guidance_measure`)."""
+        r = self(name, **overrides)
+        return guidance.GuidanceRun(r, r.parameters["controller"])
 
     def figures(self, name: str, **overrides):
         """:func:`cosim.teleop.measure.contact_figures` of a contact experiment."""
@@ -488,6 +494,127 @@ def fig9_error(runs: Runs) -> str:
     return f"the coordination error during the second phase reaches {qE[0]:.1f} / {qE[1]:.1f} deg"
 
 
+# ----------------------------------------------------------- the guidance experiments
+
+RAIL = (1.0, 7.3)          # tool_rendering: the hand slides the tip along the barrier [s]
+GUIDED = (7.3, 10.5)       # released, PVFC on [s]
+TOOL_CONTACT = (14.5, 15.5)  # static contact with the wall [s]
+RELEASES = (guidance.RELEASE_30, guidance.RELEASE_7)
+
+
+def _margins_g(runs: Runs, name: str, spec: str) -> list[str]:
+    audit = runs(name).audit()
+    return [f"{audit['groups'][g]['checks']['passivity']['margin_J']:{spec}}"
+            for g in ("teleoperator", "controller")]
+
+
+def tool_rail(separator: str, hand: str) -> Callable[[Runs], str]:
+    def generate(runs: Runs) -> str:
+        tool = runs.guidance("tool_rendering")
+        s = 1e3 * guidance.outside(tool)[tool.window(*RAIL)]
+        force = np.linalg.norm(tool.F_hand[tool.window(*RAIL)], axis=1).mean()
+        return f"{s.min():.1f}{separator}{s.max():.1f} mm{hand.format(force)}"
+    return generate
+
+
+def tool_guided(runs: Runs) -> str:
+    tool = runs.guidance("tool_rendering")
+    end = tool.at(GUIDED[1] - 0.01)
+    energies = [tool.kinetic_locked(tool.at(t)) for t in np.arange(8.0, 10.45, 0.1)]
+    return (f"distal joint {np.degrees(tool.q2[end, 1]):.2f} deg (target -90), cosine(v_L, V_L) "
+            f"= {tool.field_cosine(end):.9f}, locked kinetic energy constant to "
+            f"{np.ptp(energies):.1e} J")
+
+
+def tool_contact(runs: Runs) -> str:
+    tool = runs.guidance("tool_rendering")
+    w = tool.window(*TOOL_CONTACT)
+    wall = float(np.mean(-tool.result["wall.F[1]"][w]))
+    hand = float(np.linalg.norm(tool.F_hand[w], axis=1).mean())
+    m = _margins_g(runs, "tool_rendering", ".3f")
+    return f"{wall:.1f} N at the wall for {hand:.2f} N at the hand; margins {m[0]} J, {m[1]} J: pass"
+
+
+def tool_regrip(runs: Runs) -> str:
+    tool = runs.guidance("tool_rendering")
+    q = np.degrees(tool.q2[tool.at(GUIDED[1])])
+    return f"the hand grips where the device then is, q = ({q[0]:.1f}, {q[1]:.1f}) deg"
+
+
+def tool_digression(runs: Runs) -> str:
+    tool = runs.guidance("tool_rendering")
+    return f"(cosine {tool.field_cosine(tool.at(GUIDED[0] + 0.2)):.2f} with it 0.2 s later)"
+
+
+def tool_sigma_one(runs: Runs) -> str:
+    soft = runs.guidance("tool_rendering", **{C + "sigma": 1.0})
+    distal = np.degrees(soft.q2[soft.window(*GUIDED), 1])
+    off = abs(np.degrees(soft.q2[soft.at(GUIDED[1] - 0.01), 1]) + 90.0)
+    return (f"sigma 1 the distal joint swings past {np.floor(distal.min() / 10) * 10 + 10:.0f} deg "
+            f"and is still {off:.0f} deg off -90 deg at the catch, {GUIDED[1] - GUIDED[0]:.1f} s "
+            "later")
+
+
+def pvfc_start(run) -> tuple:
+    """How far the second push starts from the first's state: joints [deg], rates [rad/s]."""
+    i30, i7 = run.at(RELEASES[0].push), run.at(RELEASES[1].push)
+    dq = max(np.degrees(np.abs(q[i7] - q[i30])).max() for q in (run.q1, run.q2))
+    qd = max(np.abs(q[i7]).max() for q in (run.qd1, run.qd2))
+    return dq, qd
+
+
+def pvfc_row(runs: Runs) -> str:
+    run = runs.guidance("pvfc_energy")
+    dq, qd = pvfc_start(run)
+    e30, e7 = (run.kinetic_locked(run.at(r.push_end + 0.01)) for r in RELEASES)
+    v30, v7 = (guidance.path_speed(run, r.path) for r in RELEASES)
+    predicted = (e30 / e7) ** 0.5
+    t30, t7 = (guidance.time_to_catch_pose(run, r) for r in RELEASES)
+    return (f"a rest that leaves it {dq:.3f} deg and {qd:.0e} rad/s from the first start. Path "
+            f"speeds {v30:.4f} and {v7:.5f} rad/s, ratio {v30 / v7:.4f}; the injected energies "
+            f"({e30:.3f} J, {e7:.4f} J) predict {predicted:.4f} "
+            f"({100 * (v30 / v7 / predicted - 1):+.3f} %). The path takes {t30:.2f} s and "
+            f"{t7:.2f} s from the end of each push to the catch pose")
+
+
+def pvfc_path(runs: Runs) -> str:
+    run = runs.guidance("pvfc_energy")
+    distal = [np.degrees(run.q2[run.at(r.path[1]), 1]) for r in RELEASES]
+    m = _margins_g(runs, "pvfc_energy", ".4g")
+    return (f"distal joint {distal[0]:.2f} / {distal[1]:.2f} deg, coordination error below "
+            f"{run.coordination_error_deg():.2f} deg, margins {m[0]}, {m[1]} J: pass")
+
+
+def pvfc_catch_times(runs: Runs) -> str:
+    run = runs.guidance("pvfc_energy")
+    t30, t7 = (guidance.time_to_catch_pose(run, r) for r in RELEASES)
+    return f"the 30 N path takes {t30:.3f} s from the end of its push, the 7 N path {t7:.3f} s"
+
+
+def pvfc_arrival(which: str, release: guidance.Release) -> Callable[[Runs], str]:
+    def generate(runs: Runs) -> str:
+        run = runs.guidance("pvfc_energy")
+        arrival = release.push_end + guidance.time_to_catch_pose(run, release)
+        return f"{which} catch (arrival at {arrival:.3f} s)"
+    return generate
+
+
+def pvfc_rest(runs: Runs) -> str:
+    run = runs.guidance("pvfc_energy")
+    dq, qd = pvfc_start(run)
+    share = 100 * qd / guidance.path_speed(run, RELEASES[1].path)
+    return (f"{dq:.3f} deg from where the first push started, turning at {qd:.0e} rad/s "
+            f"({share:.1f} % of the 7 N path speed)")
+
+
+def pvfc_field(runs: Runs) -> str:
+    run = runs.guidance("pvfc_energy")
+    r = RELEASES[0]
+    after = run.field_cosine(run.at(r.push_end + 0.05))
+    caught = 1.0 - run.field_cosine(run.at(r.catch) - 1)
+    return f"(cosine {after:.3f} 50 ms after the push ends, 1 - {caught:.0e} at the catch)"
+
+
 def fig8_description(name: str, word: str) -> Callable[[Runs], str]:
     def generate(runs: Runs) -> str:
         return f"{word} forcing ({mean_force(runs(name), SWITCH - 0.5, SWITCH):.0f} N at the wall)"
@@ -500,7 +627,7 @@ def fig9_threshold(runs: Runs) -> str:
     return f"2 D_max / (gamma delta_v) sqrt(V) = {region:.3f} sqrt(V) J"
 
 
-#: Every stated figure of the contact experiments.
+#: Every stated figure of the experiments.
 STATED = [
     Stated(README, constants_poles),
     Stated(README, constants_old_epsilon),
@@ -541,6 +668,20 @@ STATED = [
            fig8_description("contact_delay_35ms_mild", "mild")),
     Stated("experiments/contact_delay_35ms_aggressive.yaml",
            fig8_description("contact_delay_35ms_aggressive", "aggressive")),
+    Stated(README, tool_rail("-", " (hand force {:.1f} N)")),
+    Stated(README, tool_guided),
+    Stated(README, tool_contact),
+    Stated(README, pvfc_row),
+    Stated(README, pvfc_path),
+    Stated("experiments/tool_rendering.yaml", tool_rail(" to ", " outside the edge")),
+    Stated("experiments/tool_rendering.yaml", tool_regrip),
+    Stated("experiments/tool_rendering.yaml", tool_digression),
+    Stated("experiments/tool_rendering.yaml", tool_sigma_one),
+    Stated("experiments/pvfc_energy.yaml", pvfc_catch_times),
+    Stated("experiments/pvfc_energy.yaml", pvfc_arrival("first", guidance.RELEASE_30)),
+    Stated("experiments/pvfc_energy.yaml", pvfc_arrival("second", guidance.RELEASE_7)),
+    Stated("experiments/pvfc_energy.yaml", pvfc_rest),
+    Stated("experiments/pvfc_energy.yaml", pvfc_field),
 ] + [Stated(README, verdict_row(name)) for name in VERDICT_TABLE]
 
 

@@ -15,19 +15,19 @@
 #    0    - 0.5    hold the start pose (PVFC on; it does nothing while v_L = 0)
 #    0.5  - 0.55   push 30 N
 #    0.55 - 1.84   released: PVFC alone moves the locked system along the path
-#    1.84          catch (arrival at 1.838 s), PVFC off
+#    1.84          first catch (arrival at 1.838 s), PVFC off
 #    1.84 - 6.34   stop at the catch pose (0.5 s), return via q = (0, -pi/2) (4 s)
 #    6.34 - 9.0    rest at the start pose; PVFC on again at 8.5 s
 #    9.0  - 9.05   push 7 N
 #    9.05 - 14.68  released along the path
-#   14.68          catch (arrival at 14.676 s), PVFC off
+#   14.68          second catch (arrival at 14.676 s), PVFC off
 #   14.68 - 19.18  stop at the catch pose, return as before
 #   19.18 - 19.68  rest
 #
 # The 2.66 s of rest after the first return let the hand's spring settle the device (it
-# swings 0.85 deg past the start pose and rings down over about 2 s): at 9.0 s its joints
-# are 0.003 deg from where the first push started, turning at 7e-4 rad/s (0.3 % of the
-# 7 N path speed), so the second push starts from the first one's state.
+# swings past the start pose and rings down): at 9.0 s its joints are 0.003 deg from
+# where the first push started, turning at 7e-4 rad/s (0.3 % of the 7 N path speed), so
+# the second push starts from the first one's state.
 include: ../diagrams/teleop/lee_li_contact.yaml
 description: PVFC passivity, a 30 N then a 7 N release from one pose, each return with PVFC off
 time: {start: 0.0, stop: 19.68, step: 0.0005}
@@ -83,7 +83,7 @@ blocks:
     parameters:
       pvfc_on: 1          # guidance on from the start (it does nothing while v_L = 0)
       # sigma 5: holds v_L on the field direction (cosine 0.998 50 ms after the push
-      # ends, 1 - 1e-12 at the catch); with sigma 1 a digression takes seconds to die
+      # ends, 1 - 8e-12 at the catch); with sigma 1 a digression takes seconds to die
       # out (see tool_rendering.yaml).
       sigma: 5.0
       field_q2: -1.5707963267948966   # the paper's path: distal joint at -90 deg relative

@@ -58,14 +58,14 @@ blocks:
       phases:
         # Let go while the tip presses on the barrier: the barrier throws the
         # teleoperator inwards, mostly folding the distal joint, a direction well off
-        # the field's (cosine 0.72 with it 0.2 s later). No push is needed to make it
+        # the field's (cosine 0.74 with it 0.2 s later). No push is needed to make it
         # digress, and no human force acts until the hand grips again.
         - {from: 7.3, to: 10.5, mode: release}
         # From 10.5 s no phase applies: the hand holds.
   controller:
     parameters:
       # sigma 5: the field direction is reached in about 1 s after the release (with
-      # sigma 1 the distal joint swings past -120 deg and is still 28 deg off -90 deg
+      # sigma 1 the distal joint swings past -120 deg and is still 27 deg off -90 deg
       # at the catch, 3.2 s later). The other field parameters are the block's defaults
       # (E_V 0.5 J, field_rate 1 rad/s counter-clockwise, field_gain 2 1/s, blend 0.5).
       sigma: 5.0

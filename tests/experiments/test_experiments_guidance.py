@@ -18,66 +18,34 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.teleop import kinematics
-from cosim.teleop.pvfc import normalised_field
+from cosim.teleop.guidance_measure import (
+    Q2_PATH,
+    RELEASE_7,
+    RELEASE_30,
+    GuidanceRun,
+    off_path_deg,
+    outside,
+    path_speed,
+    time_to_catch_pose,
+)
 
 from ..conftest import ROOT
 
 TOOL = ROOT / "experiments" / "tool_rendering.yaml"
 PVFC = ROOT / "experiments" / "pvfc_energy.yaml"
 
-RHO = 15.0
-MASTER = (0.0889, 0.0072, 0.0113)      # a, b, d [kg m^2], PAPER_NOTES item 2
-SLAVE = (3.74, 0.2095, 0.286)
-L_SLAVE = (0.38, 0.36)                 # [m]
-Q2_PATH = -math.pi / 2                 # the paper's path: distal joint at -90 deg relative
 
-def locked_inertia(q1, q2):
-    """M_L = rho M1 + M2 [kg m^2] (17), from the plants' inertia parameters."""
-    return RHO * kinematics.inertia(q1, *MASTER) + kinematics.inertia(q2, *SLAVE)
-
-
-class Run:
-    """One experiment run with the arrays the checks need."""
+class Run(GuidanceRun):
+    """A guidance experiment's run, with the diagram's PVFC events."""
 
     def __init__(self, path):
         diagram = cosim.load(path)
-        self.controller = diagram.doc.data["blocks"]["controller"]["parameters"]
         self.pvfc_events = [(float(e["at"]), float(e["value"]))
                             for e in diagram.doc.data.get("events") or []
                             if e.get("block") == "controller" and e.get("parameter") == "pvfc_on"]
-        self.result = diagram.run()
-        r = self.result
-        assert r.ok, r.error
-        self.t = r.times
-        self.q1 = np.c_[r["master.q[0]"], r["master.q[1]"]]
-        self.q2 = np.c_[r["slave.q[0]"], r["slave.q[1]"]]
-        self.qd2 = np.c_[r["slave.qd[0]"], r["slave.qd[1]"]]
-        self.v_L = np.c_[r["controller.v_L[0]"], r["controller.v_L[1]"]]
-        self.p2 = np.c_[r["slave.p[0]"], r["slave.p[1]"]]
-        self.F_hand = np.c_[r["human.F[0]"], r["human.F[1]"]]
-
-    def at(self, t):
-        return int(np.searchsorted(self.t, t - 1e-9))
-
-    def window(self, t0, t1):
-        return (self.t >= t0 - 1e-9) & (self.t <= t1 + 1e-9)
-
-    def kinetic_locked(self, i):
-        """1/2 v_L^T M_L v_L [J] at row i."""
-        v = self.v_L[i]
-        return 0.5 * v @ locked_inertia(self.q1[i], self.q2[i]) @ v
-
-    def field_cosine(self, i):
-        """Cosine between v_L and the normalised field V_L (42) at row i."""
-        c = self.controller
-        V = normalised_field(self.q1[i], self.q2[i], c.get("field_blend", 0.5), locked_inertia,
-                             c.get("field_rate", 1.0), c.get("field_q2", Q2_PATH),
-                             c.get("field_gain", 2.0), c.get("E_V", 0.5))
-        return float(V @ self.v_L[i] / (np.linalg.norm(V) * np.linalg.norm(self.v_L[i])))
-
-    def coordination_error_deg(self):
-        return float(np.degrees(np.abs(self.q1 - self.q2)).max())
+        result = diagram.run()
+        assert result.ok, result.error
+        super().__init__(result, diagram.doc.data["blocks"]["controller"]["parameters"])
 
 
 @pytest.fixture(scope="module")
@@ -95,13 +63,6 @@ def pvfc():
 RAIL = (1.0, 7.3)        # region A: the hand slides the tip along the barrier
 GUIDED = (7.3, 10.5)     # released, PVFC on
 CONTACT = (14.5, 15.5)   # static contact with the wall
-
-
-def outside(run):
-    """Distance the slave tip is outside the allowed ellipse [m] (the barrier's s)."""
-    cx, cy, a, b = run.controller["slave_region"]
-    r = np.hypot((run.p2[:, 0] - cx) / a, (run.p2[:, 1] - cy) / b)
-    return np.maximum(r - 1.0, 0.0) * 0.5 * (a + b)
 
 
 def test_tool_rendering_the_potential_field_is_felt_and_holds_the_tip(tool):
@@ -158,37 +119,14 @@ def test_tool_rendering_audit_passes(tool):
 # ------------------------------------------------------------------ PVFC energy
 
 
-class Release:
-    """One release of pvfc_energy.yaml: push from ``push`` to ``push + 0.05``, free on the
-    path until the hand catches it at ``catch``; ``path`` the window the speed is taken
-    over (on the path, before the catch)."""
-
-    def __init__(self, push, catch, path):
-        self.push, self.push_end, self.catch, self.path = push, push + 0.05, catch, path
-
-
-RELEASE_30 = Release(push=0.5, catch=1.84, path=(0.8, 1.8))
-RELEASE_7 = Release(push=9.0, catch=14.68, path=(9.5, 14.6))
 RELEASES = (RELEASE_30, RELEASE_7)
 PVFC_ON_AGAIN = 8.5            # while the hand holds the start pose before the 7 N push
-CATCH_Q1 = math.radians(40.0)  # proximal joint at the catch pose
 
 
-def path_speed(run, window):
-    """Mean proximal joint rate of the slave on the path [rad/s]."""
-    w = run.window(*window)
-    assert np.all(np.abs(np.degrees(run.q2[w, 1] - Q2_PATH)) < 1.0)   # on the path
-    return float(run.qd2[w, 0].mean())
-
-
-def time_to_catch_pose(run, release):
-    """Time from the end of the push until the slave's proximal joint reaches the catch
-    pose (40 deg) [s], interpolated between samples."""
-    w = np.flatnonzero(run.window(release.push_end, release.catch + 0.5))
-    k = w[np.argmax(run.q2[w, 0] >= CATCH_Q1)]
-    assert run.q2[k, 0] >= CATCH_Q1 > run.q2[k - 1, 0]
-    t0, t1, q0, q1 = run.t[k - 1], run.t[k], run.q2[k - 1, 0], run.q2[k, 0]
-    return float(t0 + (CATCH_Q1 - q0) / (q1 - q0) * (t1 - t0) - release.push_end)
+def on_path_speed(run, window):
+    """path_speed, asserting the slave is on the path (distal joint within 1 deg)."""
+    assert off_path_deg(run, window) < 1.0
+    return path_speed(run, window)
 
 
 def test_pvfc_both_releases_start_from_the_same_state(pvfc):
@@ -220,7 +158,7 @@ def test_pvfc_both_pushes_follow_the_path(pvfc):
 
 def test_pvfc_the_harder_push_is_faster_in_the_ratio_the_energies_predict(pvfc):
     e30, e7 = (pvfc.kinetic_locked(pvfc.at(r.push_end + 0.01)) for r in RELEASES)
-    v30, v7 = (path_speed(pvfc, r.path) for r in RELEASES)
+    v30, v7 = (on_path_speed(pvfc, r.path) for r in RELEASES)
     assert v30 > v7 > 0.0
     predicted = math.sqrt(e30 / e7)
     assert abs(v30 / v7 / predicted - 1.0) < 0.05, (v30, v7, e30, e7, predicted)
@@ -238,7 +176,7 @@ def test_pvfc_the_softer_push_takes_longer_to_finish_the_path(pvfc):
         assert 0.0 <= release.catch - (release.push_end + t) < 0.01, (release.catch, t)
     # The times are nearly in the inverse ratio of the path speeds (the pushes' own
     # 50 ms differ).
-    v30, v7 = (path_speed(pvfc, r.path) for r in RELEASES)
+    v30, v7 = (on_path_speed(pvfc, r.path) for r in RELEASES)
     assert abs((t7 / t30) / (v30 / v7) - 1.0) < 0.05, (t30, t7, v30, v7)
 
 
