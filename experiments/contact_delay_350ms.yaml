@@ -41,6 +41,7 @@ paper:
     qE_max_deg: null
     qE_final_deg: ">= 2"          # "drastically degraded coordination (>= 2 deg)"
     force_ratio: 6.1
+    discharged_J: 13            # its energy inflow plot falls to about -13 J
     predicted_ratio: 5.6
 blocks:
   controller:

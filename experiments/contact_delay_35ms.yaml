@@ -21,6 +21,7 @@ paper:
     p_off_s: never                # the feedforward cancellation stays on
     qE_max_deg: 0.5               # "error less than +-0.5 deg for both links"
     force_ratio: 6.4
+    discharged_J: 5             # its energy inflow plot falls to about -5 J
     predicted_ratio: 5.6
 blocks:
   human:

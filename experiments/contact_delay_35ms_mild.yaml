@@ -17,6 +17,7 @@ paper:
     p_off_s: never
     qE_max_deg: 0.5
     force_ratio: 6.4
+    discharged_J: null            # Fig. 8 plots no energy inflow
     predicted_ratio: 5.6
 blocks:
   human:

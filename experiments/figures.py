@@ -343,6 +343,21 @@ def fig7_discharged(runs: Runs) -> str:
     return f"the 35 ms run discharges {locked:.2f} J from its locked flywheel"
 
 
+def discharged_J(runs: Runs, name: str) -> float:
+    """The paper's discharged energy of a run [J]: minus the lowest energy inflow, rho x
+    the master tip's port energy plus the slave tip's (paper_figures' discharged_J)."""
+    r = runs(name)
+    series = r.audit()["series"]
+    inflow = runs.controller(name)["rho"] * series["port:master.tip"] + series["port:slave.tip"]
+    return max(0.0, -float(np.min(inflow)))
+
+
+def discharged_row(runs: Runs) -> str:
+    return (f"(`discharged_J` in the paper comparison: {discharged_J(runs, 'contact_delay_35ms'):.2f} J "
+            f"against about 5 J in Fig. 7, {discharged_J(runs, 'contact_delay_350ms'):.1f} J against "
+            "about 13 J in Fig. 9)")
+
+
 def fig7_ten_joules(runs: Runs) -> str:
     r = runs("contact_delay_35ms", **{C + "E_locked0": 10.0})
     empty = locked_empty(r)
@@ -654,6 +669,7 @@ STATED = [
     Stated(README, fig9_discharged),
     Stated(README, fig7_discharged),
     Stated(README, fig7_ten_joules),
+    Stated(README, discharged_row),
     Stated(README, uncertainty_row),
     Stated(README, uncertainty_delay_row),
     Stated(README, no_passive_row),

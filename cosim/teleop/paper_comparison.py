@@ -22,6 +22,7 @@ from __future__ import annotations
 from cosim.report import ReportInputs, Section, fmt
 from cosim.teleop.controller import LeeLiController
 from cosim.teleop.paper_figures import QUANTITIES, paper_figures
+from cosim.teleop.report_panels import panel_roles
 
 #: Keys of a diagram's ``paper:`` section passed on to paper_figures as they are.
 _PAPER_OPTIONS = ("contact_end", "after", "window_s", "threshold_fraction", "threshold_min_N")
@@ -136,11 +137,26 @@ def paper_comparison(controller: str, inputs: ReportInputs) -> dict:
         given["rho"] = float(inputs.options["rho"])
     # the controller's models (its parameters over its defaults) give the link lengths
     options = {k: mine[k] for k in _PAPER_OPTIONS if mine and mine.get(k) is not None}
-    ours = paper_figures(inputs.df, controller, run=inputs.run, parameters=given, **options)
+    ours = paper_figures(inputs.df, controller, run=inputs.run, parameters=given,
+                         inflow=energy_inflow(controller, inputs, given.get("rho")), **options)
     onset = our_onset(mine, inputs.run)
     onsets = (onset, float(mine["onset"]["paper_s"])) if onset is not None else None
     return {"ours": ours, "paper": mine, "claims": dict((mine or {}).get("claims") or {}),
             "onsets": onsets, "notes": list(context.notes)}
+
+
+def energy_inflow(controller: str, inputs: ReportInputs, rho: float | None):
+    """The energy inflow into the teleoperator around ``controller`` at each recorded
+    sample [J]: rho x the energy into the master's tip plus the energy into the slave's
+    (the audit's port integrals); None where a tip or rho is unknown."""
+    if not inputs.recorded or rho is None:
+        return None
+    roles = panel_roles(controller, inputs.audit, inputs.run)
+    series = inputs.series
+    names = [f"port:{roles.get(k)}" for k in ("master_tip", "slave_tip")]
+    if not all(n in series for n in names) or len(series["time"]) != len(inputs.df):
+        return None
+    return float(rho) * series[names[0]] + series[names[1]]
 
 
 def _intervals_text(value: list) -> str:

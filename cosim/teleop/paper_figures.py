@@ -59,6 +59,11 @@ QUANTITIES = (
      "static prediction |f2| / |f1| with f2 = -J2^-T (rho J1^T f1), i.e. the f2 making "
      "rho J1^T f1 + J2^T f2 vanish, J1, J2 the master's and slave's Jacobians at the "
      "slave's pose q (both arms at q), q and f1 their means over the final window"),
+    ("discharged_J", "J",
+     "the most energy the teleoperator gave to the human and the environment: minus the "
+     "lowest value over the run of the energy inflow into it, rho x the energy into the "
+     "master's tip plus the energy into the slave's (the paper's 'Energy Inflow to the "
+     "System' plots), from the audit's port integrals"),
     ("F_E_max_Nm", "N.m",
      "largest |F_E| (19) over the run, the shape part of the measured forces the "
      "controller used (its f_master, f_slave inputs through its own models): region C "
@@ -205,7 +210,7 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
                   after: float | None = None, window_s: float = 0.5,
                   threshold_fraction: float = 0.10, threshold_min_N: float = 2.0,
                   contact_N: float = 1.0, empty_J: float = 1e-3, p_off_below: float = 0.5,
-                  final_s: float = 0.5) -> dict:
+                  final_s: float = 0.5, inflow=None) -> dict:
     """The paper's headline quantities (:data:`QUANTITIES`) of one recorded run.
 
     Parameters
@@ -252,6 +257,11 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
     final_s : float
         Length of the final window [s].
 
+    inflow : array, optional
+        The energy inflow into the teleoperator at each sample of ``df`` [J] (rho x
+        the master tip's port energy plus the slave tip's), for ``discharged_J``;
+        without it that quantity is unavailable.
+
     Returns
     -------
     dict
@@ -297,6 +307,10 @@ def paper_figures(df, controller: str = "controller", *, run: dict | None = None
         out["p_off_s"] = intervals(t, column(f"{controller}.p") < p_off_below)
     else:
         unavailable["p_off_s"] = f"{controller}.p not recorded"
+    if inflow is not None and len(inflow):
+        out["discharged_J"] = max(0.0, -float(np.min(inflow)))
+    else:
+        unavailable["discharged_J"] = "no energy inflow (the audit's tip port energies)"
 
     # |F_E| over the whole run, with the rho the controller itself uses.
     _shape_force(out, df, controller, parameters,

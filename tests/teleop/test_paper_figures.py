@@ -50,7 +50,7 @@ def synthetic(columns: dict | None = None, stop: float = 10.0) -> pd.DataFrame:
 def test_every_quantity_is_documented_and_known_to_the_schema():
     assert KEYS == ("unstable_s", "locked_empty_s", "shape_empty_s", "p_off_s", "p_final_off_s",
                     "qE_max_deg",
-                    "qE_final_deg", "force_ratio", "predicted_ratio", "F_E_max_Nm")
+                    "qE_final_deg", "force_ratio", "predicted_ratio", "discharged_J", "F_E_max_Nm")
     assert tuple(PAPER_SECTION["properties"]["claims"]["properties"]) == KEYS
     assert all(unit and len(definition) > 40 for _, unit, definition in QUANTITIES)
 
@@ -68,7 +68,8 @@ def test_a_steady_contact_is_stable_and_its_ratio_is_the_prediction():
     assert ours["predicted_ratio"] == pytest.approx(15 * 0.14 / 0.38)
     # the synthetic run has no controller inputs: only |F_E| cannot be computed
     assert ours["basis"]["unavailable"] == {
-        "F_E_max_Nm": "the controller's inputs are not recorded"}
+        "F_E_max_Nm": "the controller's inputs are not recorded",
+        "discharged_J": "no energy inflow (the audit's tip port energies)"}
 
 
 def test_an_oscillation_between_4_and_6_s_is_the_unstable_interval():
@@ -241,3 +242,14 @@ def test_the_schema_locates_a_bad_paper_section(paper, message, hint):
     assert "<string>:" in text and "paper" in text and message in text
     if hint:
         assert hint in text
+
+
+def test_the_discharged_energy_is_the_lowest_inflow_and_needs_the_inflow():
+    df = synthetic()
+    t = np.asarray(df["time"])
+    inflow = -2.0 * np.sin(np.pi * t / t[-1])      # gives 2 J away, then takes it back
+    ours = paper_figures(df, parameters=PARAMETERS, inflow=inflow)
+    assert ours["discharged_J"] == pytest.approx(2.0, rel=1e-3)
+    assert paper_figures(df, parameters=PARAMETERS, inflow=np.abs(inflow))["discharged_J"] == 0.0
+    alone = paper_figures(df, parameters=PARAMETERS)
+    assert alone["discharged_J"] is None and "inflow" in alone["basis"]["unavailable"]["discharged_J"]
