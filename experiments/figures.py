@@ -13,6 +13,7 @@ of prose that states the figure, numbers formatted as the document states them.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -517,6 +518,11 @@ TOOL_CONTACT = (14.5, 15.5)  # static contact with the wall [s]
 RELEASES = (guidance.RELEASE_30, guidance.RELEASE_7)
 
 
+def sci(x: float, spec: str) -> str:
+    """``x`` in the exponent format ``spec`` as prose writes it: 1.7e-5, not 1.7e-05."""
+    return re.sub(r"e([-+])0(\d)", r"e\1\2", f"{x:{spec}}")
+
+
 def _margins_g(runs: Runs, name: str, spec: str) -> list[str]:
     audit = runs(name).audit()
     return [f"{audit['groups'][g]['checks']['passivity']['margin_J']:{spec}}"
@@ -538,7 +544,7 @@ def tool_guided(runs: Runs) -> str:
     energies = [tool.kinetic_locked(tool.at(t)) for t in np.arange(8.0, 10.45, 0.1)]
     return (f"distal joint {np.degrees(tool.q2[end, 1]):.2f} deg (target -90), cosine(v_L, V_L) "
             f"= {tool.field_cosine(end):.9f}, locked kinetic energy constant to "
-            f"{np.ptp(energies):.1e} J")
+            f"{sci(np.ptp(energies), '.1e')} J")
 
 
 def tool_contact(runs: Runs) -> str:
@@ -585,7 +591,7 @@ def pvfc_row(runs: Runs) -> str:
     v30, v7 = (guidance.path_speed(run, r.path) for r in RELEASES)
     predicted = (e30 / e7) ** 0.5
     t30, t7 = (guidance.time_to_catch_pose(run, r) for r in RELEASES)
-    return (f"a rest that leaves it {dq:.3f} deg and {qd:.0e} rad/s from the first start. Path "
+    return (f"a rest that leaves it {dq:.3f} deg and {sci(qd, '.0e')} rad/s from the first start. Path "
             f"speeds {v30:.4f} and {v7:.5f} rad/s, ratio {v30 / v7:.4f}; the injected energies "
             f"({e30:.3f} J, {e7:.4f} J) predict {predicted:.4f} "
             f"({100 * (v30 / v7 / predicted - 1):+.3f} %). The path takes {t30:.2f} s and "
@@ -618,7 +624,7 @@ def pvfc_rest(runs: Runs) -> str:
     run = runs.guidance("pvfc_energy")
     dq, qd = pvfc_start(run)
     share = 100 * qd / guidance.path_speed(run, RELEASES[1].path)
-    return (f"{dq:.3f} deg from where the first push started, turning at {qd:.0e} rad/s "
+    return (f"{dq:.3f} deg from where the first push started, turning at {sci(qd, '.0e')} rad/s "
             f"({share:.1f} % of the 7 N path speed)")
 
 
@@ -627,7 +633,68 @@ def pvfc_field(runs: Runs) -> str:
     r = RELEASES[0]
     after = run.field_cosine(run.at(r.push_end + 0.05))
     caught = 1.0 - run.field_cosine(run.at(r.catch) - 1)
-    return f"(cosine {after:.3f} 50 ms after the push ends, 1 - {caught:.0e} at the catch)"
+    return f"(cosine {after:.3f} 50 ms after the push ends, 1 - {sci(caught, '.0e')} at the catch)"
+
+
+# ------------------------------------------------ what the coupling correction changes
+
+def corrected(method: str) -> dict:
+    """The overrides that correct the slave-wall bond (experiments/measure.py --coupling)."""
+    return {"coupling": {"bonds": {"contact": {"method": method, "max_damping": 1000.0}}}}
+
+
+def _ceil(x: float, decimals: int) -> float:
+    return float(np.ceil(abs(x) * 10 ** decimals) / 10 ** decimals)
+
+
+def _correction_runs(runs: Runs, name: str) -> list:
+    """zoh, passivity, then zoh at 0.1 ms and 0.05 ms (the converged references)."""
+    return [runs(name), runs(name, **corrected("passivity")),
+            runs(name, **{"time.step": 0.0001}), runs(name, **{"time.step": 0.00005})]
+
+
+def correction_spread(runs: Runs) -> str:
+    zoh, fixed, fine, finer = (measure.spread_N(r, SWITCH, SWITCH + 2.0)
+                               for r in _correction_runs(runs, "contact_delay_35ms"))
+    nepce = measure.spread_N(runs("contact_delay_35ms", **corrected("nepce")), SWITCH, SWITCH + 2.0)
+    empty = [locked_empty(r) for r in (runs("contact_delay_35ms", **corrected("passivity")),
+                                       runs("contact_delay_35ms", **corrected("nepce")))]
+    return (f"corrected (passivity; nepce the same to {_ceil(nepce - fixed, 1):.1f} N, "
+            f"{_ceil(empty[1] - empty[0], 2):.2f} s) | zoh at 0.1 ms / 0.05 ms |\n|---|---|---|---|---|\n"
+            f"| `contact_delay_35ms` | contact force spread in the 2 s after the delay | {zoh:.1f} N | "
+            f"{fixed:.1f} N | {fine:.1f} N / {finer:.1f} N |")
+
+
+def correction_empty(runs: Runs) -> str:
+    e = [locked_empty(r) for r in _correction_runs(runs, "contact_delay_35ms")]
+    shares = [100 * r.audit()["bonds"]["contact"]["checks"]["coupling"]["fraction_of_net"]
+              for r in _correction_runs(runs, "contact_delay_35ms")]
+    return (f"| | locked flywheel empty | {e[0]:.2f} s | {e[1]:.2f} s | {e[2]:.2f} s / {e[3]:.2f} s |\n"
+            f"| | created / net of the contact bond | {shares[0]:.1f} % | {shares[1]:.3f} % | "
+            f"{shares[2]:.2f} % / {shares[3]:.2f} % |")
+
+
+def correction_others(runs: Runs) -> str:
+    e = [locked_empty(r) for r in (runs("contact_delay_350ms"),
+                                   runs("contact_delay_350ms", **corrected("passivity")))]
+    end = measure.RELEASE["contact_static"]
+    spread = [measure.spread_N(r, end - 1.0, end) for r in (
+        runs("contact_static"), runs("contact_static", **corrected("passivity")))]
+    return (f"| `contact_delay_350ms` | locked flywheel empty | {e[0]:.2f} s | {e[1]:.2f} s | |\n"
+            f"| `contact_static` | contact force spread at the end | {spread[0]:.1f} N | "
+            f"{spread[1]:.1f} N | |")
+
+
+def correction_claims(runs: Runs) -> str:
+    figs = [runs.figures("contact_delay_35ms"),
+            runs.figures("contact_delay_35ms", **corrected("passivity"))]
+    qE = [f.qE_max_deg for f in figs]
+    ratio = [f.force_ratio for f in figs]
+    e = [locked_empty(r) for r in _correction_runs(runs, "contact_delay_35ms")]
+    return (f"qE max {min(qE):.4f}-{max(qE):.4f} deg, force ratio {min(ratio):.3f}-"
+            f"{max(ratio):.3f}); the flywheel empties {e[1] - e[0]:.1f} s later corrected "
+            f"({e[1]:.2f} s), further from the paper's 6.5 s and nearer the converged "
+            f"{e[3]:.2f} s")
 
 
 def fig8_description(name: str, word: str) -> Callable[[Runs], str]:
@@ -670,6 +737,10 @@ STATED = [
     Stated(README, fig7_discharged),
     Stated(README, fig7_ten_joules),
     Stated(README, discharged_row),
+    Stated(README, correction_spread),
+    Stated(README, correction_empty),
+    Stated(README, correction_others),
+    Stated(README, correction_claims),
     Stated(README, uncertainty_row),
     Stated(README, uncertainty_delay_row),
     Stated(README, no_passive_row),

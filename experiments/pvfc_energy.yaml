@@ -82,7 +82,7 @@ blocks:
   controller:
     parameters:
       pvfc_on: 1          # guidance on from the start (it does nothing while v_L = 0)
-      # sigma 5: holds v_L on the field direction (cosine 0.998 50 ms after the push
+      # sigma 5: holds v_L on the field direction (cosine 0.999 50 ms after the push
       # ends, 1 - 8e-12 at the catch); with sigma 1 a digression takes seconds to die
       # out (see tool_rendering.yaml).
       sigma: 5.0

@@ -38,7 +38,7 @@ blocks:
         # Region A, the rail: slave targets 5 cm outside the ellipse along its outward
         # normal at polar angles -90, -70, -50, -30, -10 deg, 1.5 s apart (min-jerk
         # moves). The barrier (2.5 kN/m) against the hand's 300 N/m spring keeps the
-        # slave tip 7.6 to 12.4 mm outside the edge all along (measured): the operator
+        # slave tip 7.7 to 12.4 mm outside the edge all along (measured): the operator
         # feels the edge, about 4 N at the hand, and slides along it.
         - {t: 1.0, p: [-0.00428, -0.23073]}     # slave target (0.000, -0.610), q (-56.6, -69.0) deg
         - {t: 2.5, p: [0.07468, -0.22077]}      # slave target (0.208, -0.580), q (-37.7, -67.3) deg
