@@ -131,6 +131,13 @@ class Block:
         self.ports = self._resolve_power_ports()
 
     # ----------------------------------------------------------------- declarations
+    def files_read(self) -> dict:
+        """The files this block reads, by label [Path]: every parameter of kind
+        ``path`` (made absolute by the plan). ``run.json`` records each one's sha256,
+        so that ``cosim rerun`` can say which changed since the run."""
+        return {p.name: Path(self.params[p.name]) for p in self.parameters
+                if p.kind == "path" and isinstance(self.params.get(p.name), (str, Path))}
+
     def declared_inputs(self) -> tuple[Signal, ...]:
         """Inputs of this instance (override when they depend on parameters)."""
         return self.inputs

@@ -26,6 +26,7 @@ from cosim.notices import show_on_stderr
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
 from cosim.report.content import checks_line
+from cosim.result import changed_files
 from cosim.run_folder import RunFolder, default_target
 
 
@@ -185,7 +186,15 @@ _STRICT = "exit 1 also when a bond's coupling check or a block's balance check f
 
 
 def cmd_rerun(args) -> int:
-    args.diagram = str(Path(args.directory) / "run.json")
+    run_json = Path(args.directory) / "run.json"
+    args.diagram = str(run_json)
+    try:
+        recorded = json.loads(run_json.read_text())
+    except (OSError, ValueError):
+        recorded = {}        # cmd_run says what is wrong with it
+    for change in changed_files(recorded if isinstance(recorded, dict) else {}):
+        print(f"warning: {change}: the rerun reads it as it is now, so its results may "
+              "differ from the recorded run", file=sys.stderr)
     return cmd_run(args)
 
 

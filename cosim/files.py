@@ -38,6 +38,19 @@ def sha256_of(path: Path) -> str:
     return h.hexdigest()
 
 
+def content_sha256(path: Path) -> str:
+    """The sha256 of what ``path`` holds, hex: a file's bytes, or for a folder (an FMU's
+    sources) every file under it, by relative name and content, in sorted order."""
+    path = Path(path)
+    if not path.is_dir():
+        return sha256_of(path)
+    h = hashlib.sha256()
+    for f in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(f.relative_to(path).as_posix().encode() + b"\0")
+        h.update(sha256_of(f).encode())
+    return h.hexdigest()
+
+
 def jsonable(value):
     """``value`` with what JSON cannot hold (paths, numpy scalars) as text or lists."""
     if isinstance(value, dict):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.files import atomic_path, jsonable, sha256_of
+from cosim.files import atomic_path, content_sha256, jsonable, sha256_of
 
 
 def _versions() -> dict:
@@ -101,6 +101,9 @@ class Recording:
         self.units = {c: s.unit for c, s in zip(self.columns, owner) if s.unit}
         self.outputs = [c for c, s in zip(self.columns, owner) if s.direction == "out"]
         self.parameters = {b.name: jsonable(b.parameters) for b in plan.diagram.blocks}
+        #: Every file a block read, ``block.label`` -> its absolute path and sha256
+        #: (:meth:`cosim.block.Block.files_read`): what ``cosim rerun`` checks.
+        self.files_read = files_read(plan.blocks)
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
                              if (stats := getattr(b, "solver_stats", lambda: None)())}
@@ -185,6 +188,7 @@ class Recording:
             "units": self.units,
             "outputs": self.outputs,
             "parameters": self.parameters,
+            "files_read": self.files_read,
             "versions": _versions(),
         }
 
@@ -278,3 +282,29 @@ def read_mat(path):
     frame = pd.DataFrame(content["data"], columns=names)
     frame.insert(0, "time", content["time"].ravel())
     return frame
+
+
+def files_read(blocks) -> dict:
+    """``block.label`` -> ``{"path", "sha256"}`` of every file the ``blocks`` read."""
+    out = {}
+    for block in blocks:
+        for label, path in block.files_read().items():
+            path = Path(path).resolve()
+            out[f"{block.name}.{label}"] = {"path": str(path), "sha256": content_sha256(path)}
+    return out
+
+
+def changed_files(run: dict) -> list[str]:
+    """What has changed since the run of ``run.json`` (its ``files_read``) among the
+    files its blocks read, one sentence each; empty when nothing has."""
+    out = []
+    for name, entry in (run.get("files_read") or {}).items():
+        path = Path(entry["path"])
+        if not path.exists():
+            out.append(f"{name}: {path} is gone since the run")
+            continue
+        now = content_sha256(path)
+        if now != entry["sha256"]:
+            out.append(f"{name}: {path} changed since the run (sha256 {entry['sha256'][:12]} "
+                       f"then, {now[:12]} now)")
+    return out

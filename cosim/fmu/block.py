@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -119,6 +120,8 @@ class FmuBlock(Block):
     def __init__(self, name, path, parameters=None, step=None, ports=None, fmi_type=None,
                  substeps=1, stored_energy=None, dissipated_energy=None, vectors=None,
                  passive_one_port=None, solver=None, tolerance=None, supplied_energy=None):
+        #: The FMU as the diagram names it: a ``.fmu`` or a folder of sources.
+        self.given_path = Path(path).expanduser()
         self.fmu_path = resolve_fmu(path)
         self.iface: FmuInterface = read_interface(self.fmu_path)
         self.fmi_type = self._choose_interface(fmi_type)
@@ -216,6 +219,11 @@ class FmuBlock(Block):
         deps = {self.element_of[i][0] for v in variables
                 for i in self.iface.feedthrough.get(v.name, ())}
         return tuple(sorted(deps))
+
+    def files_read(self) -> dict:
+        """The FMU as the diagram names it (its sources, for a folder), beside the
+        files its parameters name."""
+        return {"fmu": self.given_path, **super().files_read()}
 
     def _choose_interface(self, wanted: str | None) -> str:
         version = self.iface.fmi_version
