@@ -29,9 +29,11 @@ from cosim.ports import Parameter, PowerPort, Signal, power_port
 
 #: The largest integer parameter accepted (sizes, counts, seeds).
 MAX_INT = 2 ** 53
-
 #: The most elements one signal may have.
 MAX_SIGNAL_SIZE = 100_000
+#: The most state values one block may hold (2**26 float64 = 512 MiB). Both are
+#: checked before anything is allocated by them.
+MAX_STATE_VALUES = 2 ** 26
 
 #: Parameter kinds that are not packed into the numeric parameter vector.
 NON_NUMERIC = ("any", "path")
@@ -125,7 +127,9 @@ class Block:
         self.name = name
         self.step = step
         self.params = self._resolve_parameters(dict(parameters or {}))
+        self._check_declared_sizes()
         self.configure()
+        self._check_state_size()
         self.input_signals = tuple(self._resolve_signal(s) for s in self.declared_inputs())
         self.output_signals = tuple(self._resolve_signal(s) for s in self.declared_outputs())
         self.ports = self._resolve_power_ports()
@@ -295,6 +299,28 @@ class Block:
             raise BlockConfigError(f"parameter '{size}' sets a signal size of {n}; a signal "
                                    f"has 1 to {MAX_SIGNAL_SIZE} elements", size)
         return n
+
+    def _check_declared_sizes(self) -> None:
+        """Every signal sized by a parameter (``size="channels"``) within
+        :data:`MAX_SIGNAL_SIZE`, before :meth:`configure` allocates by it."""
+        for signal in (*self.inputs, *self.outputs):
+            if isinstance(signal.size, str) and isinstance(self.params.get(signal.size), int) \
+                    and self.params[signal.size] > MAX_SIGNAL_SIZE:
+                raise BlockConfigError(
+                    f"{signal.size} = {self.params[signal.size]:,} makes signal '{signal.name}' "
+                    f"longer than the {MAX_SIGNAL_SIZE:,} elements a signal may have",
+                    signal.size, "split the signal over several blocks")
+
+    def _check_state_size(self) -> None:
+        """The state within :data:`MAX_STATE_VALUES`, before the plan allocates it."""
+        n = self.num_states()
+        if n > MAX_STATE_VALUES:
+            raise BlockConfigError(
+                f"{self.type_name} '{self.name}' would hold {n:,} state values "
+                f"({8 * n / 2**30:,.3g} GiB); a block may hold {MAX_STATE_VALUES:,} "
+                f"({8 * MAX_STATE_VALUES / 2**30:g} GiB)", None,
+                "lower the parameters that size its state (a delay line's max_delay / step "
+                "x channels)")
 
     def _resolve_signal(self, s: Signal) -> ResolvedSignal:
         n = self._size_of(s.size)

@@ -1,14 +1,64 @@
-"""Writing files: atomically, hashed, and with values JSON can hold."""
+"""Files: read within a byte limit, written atomically, hashed, values JSON can hold."""
 
 from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+
+#: The most a file of each kind that cosim reads may hold [bytes]: a diagram (YAML,
+#: run.json, SSP/OSP XML) and a data file a block reads (a recorded profile).
+DOCUMENT_LIMIT = 16 * 2**20
+DATA_LIMIT = 256 * 2**20
+
+
+class InputFileError(OSError):
+    """A file cosim will not read: not a regular file, or larger than its limit."""
+
+
+def not_a_regular_file(path: Path) -> str | None:
+    """Why ``path`` (which exists) is not a file cosim reads (a device, a FIFO, a
+    socket), without opening it; None for a regular file or a folder."""
+    mode = os.stat(path).st_mode
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode)
+            or stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "no file")
+    return f"it is {kind}, not a regular file (cosim reads files only)"
+
+
+def read_bounded(path: Path, limit: int = DOCUMENT_LIMIT) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them.
+
+    A device (``/dev/zero``), a FIFO or a socket is refused before it is opened (a FIFO
+    would block the open), and so is a file larger than ``limit``; a file that grows
+    while it is read is cut off at ``limit + 1`` bytes and refused.
+
+    Raises
+    ------
+    InputFileError
+        What is wrong with the file, with the limit where it is the size.
+    OSError
+        When the file cannot be read (missing, a folder, no permission).
+    """
+    path = Path(path)
+    if stat.S_ISDIR(os.stat(path).st_mode):
+        raise IsADirectoryError("it is a folder, not a file")
+    why = not_a_regular_file(path)
+    if why:
+        raise InputFileError(why)
+    with open(path, "rb") as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise InputFileError(f"it is larger than the {limit / 2**20:g} MiB cosim reads from "
+                             "such a file")
+    return data
 
 
 @contextmanager

@@ -170,7 +170,8 @@ def constants_old_epsilon(runs: Runs) -> str:
 
 def constants_testbed_gains(runs: Runs) -> str:
     soft = {C + "Kp": [60.0, 30.0], C + "Kv": [6.0, 3.0]}
-    alone = qE_after_transient(runs("contact_delay_35ms", **soft), measure.RELEASE["contact_delay_35ms"])
+    alone = qE_after_transient(runs("contact_delay_35ms", **soft),
+                               measure.RELEASE["contact_delay_35ms"])
     return (f"the 35 ms run keeps \\|qE\\| under {alone[0]:.2f} / {alone[1]:.2f} deg with the "
             "testbed's gains")
 
@@ -206,7 +207,8 @@ def constants_shape_flywheel(runs: Runs) -> str:
 def wall_settles(runs: Runs) -> str:
     static = runs("contact_static")
     uncertain = runs("model_uncertainty")
-    return (f"the static contact settles (its force's peak-to-peak {measure.spread_N(static, 3.0, 3.5):.1f} N "
+    return (f"the static contact settles (its force's peak-to-peak "
+            f"{measure.spread_N(static, 3.0, 3.5):.1f} N "
             f"over 3.0-3.5 s); with the models 20 % off it still rings "
             f"({measure.spread_N(uncertain, 3.5, 3.9):.1f} N over 3.5-3.9 s)")
 
@@ -215,7 +217,8 @@ def wall_soft(runs: Runs) -> str:
     soft = {"blocks.wall.parameters.damping": 60.0}
     static = runs("contact_static", **soft)
     uncertain = runs("model_uncertainty", **soft)
-    return (f"at 60 N s/m the static contact rings with {measure.spread_N(static, 3.0, 3.5):.1f} N, "
+    return (f"at 60 N s/m the static contact rings with {measure.spread_N(static, 3.0, 3.5):.1f} "
+            f"N, "
             f"with the models off with {measure.spread_N(uncertain, 3.5, 3.9):.0f} N")
 
 
@@ -320,7 +323,8 @@ def fig9_second(runs: Runs) -> str:
     return (f"unstable until {end:.2f} s while the delayed feedforward drains the shape "
             f"flywheel from {float(shape[0]):.1f} J to {float(shape[low]):.2f} J at "
             f"{float(t[low]):.2f} s; p(t) switches from {ours['p_off_s'][0][0]:.2f} s and stays 0 "
-            f"from {ours['p_final_off_s']:.2f} s; then stable, \\|qE\\| {ours['qE_final_deg'][0]:.2f}"
+            f"from {ours['p_final_off_s']:.2f} s; then stable, \\|qE\\| "
+            f"{ours['qE_final_deg'][0]:.2f}"
             f" / {ours['qE_final_deg'][1]:.2f} deg, ratio {ours['force_ratio']:.2f} (prediction "
             f"{runs.figures('contact_delay_350ms').predicted_ratio:.2f}); margins "
             f"{margins(runs, 'contact_delay_350ms')} J")
@@ -336,7 +340,8 @@ def fig9_since_onset(runs: Runs) -> str:
 def fig9_discharged(runs: Runs) -> str:
     r = runs("contact_delay_350ms")
     locked, shape = discharged(r, "controller.E_locked"), discharged(r, "controller.E_shape")
-    return f"discharges {locked:.2f} J from the locked flywheel and {shape:.1f} J from the shape one"
+    return (f"discharges {locked:.2f} J from the locked flywheel and {shape:.1f} J from the "
+            "shape one")
 
 
 def fig7_discharged(runs: Runs) -> str:
@@ -354,8 +359,10 @@ def discharged_J(runs: Runs, name: str) -> float:
 
 
 def discharged_row(runs: Runs) -> str:
-    return (f"(`discharged_J` in the paper comparison: {discharged_J(runs, 'contact_delay_35ms'):.2f} J "
-            f"against about 5 J in Fig. 7, {discharged_J(runs, 'contact_delay_350ms'):.1f} J against "
+    return (f"(`discharged_J` in the paper comparison: "
+            f"{discharged_J(runs, 'contact_delay_35ms'):.2f} J "
+            f"against about 5 J in Fig. 7, {discharged_J(runs, 'contact_delay_350ms'):.1f} J "
+            f"against "
             "about 13 J in Fig. 9)")
 
 
@@ -375,7 +382,8 @@ def uncertainty_row(runs: Runs) -> str:
     fig = runs.figures("model_uncertainty")
     off = (fig.force_ratio - fig.predicted_ratio) / fig.predicted_ratio
     return (f"{fig.qE_max_deg:.3f} deg; {fig.force_ratio:.3f} against {fig.predicted_ratio:.3f} "
-            f"predicted ({100 * abs(off):.1f} % off), over 3.0-3.9 s before the hand lets go at 4 s; "
+            f"predicted ({100 * abs(off):.1f} % off), over 3.0-3.9 s before the hand lets go at "
+            f"4 s; "
             f"{margins(runs, 'model_uncertainty')} J: pass")
 
 
@@ -486,7 +494,8 @@ def sweep_paragraph(runs: Runs) -> str:
         rows.append({"delay": delay, "eta": eta, "margins": [c["margin_J"] for c in m],
                      "passed": all(c["status"] == "passed" for c in m),
                      "empty": locked_empty(r),
-                     "qE": float(qE_after_transient(r, measure.RELEASE["contact_delay_35ms"]).max()),
+                     "qE": float(qE_after_transient(
+                         r, measure.RELEASE["contact_delay_35ms"]).max()),
                      "contact": audit["bonds"]["contact"]["checks"]["coupling"]["status"],
                      "control": all(audit["bonds"][b]["checks"]["coupling"]["status"] == "passed"
                                     for b in ("master_control", "slave_control"))})
@@ -553,7 +562,8 @@ def tool_contact(runs: Runs) -> str:
     wall = float(np.mean(-tool.result["wall.F[1]"][w]))
     hand = float(np.linalg.norm(tool.F_hand[w], axis=1).mean())
     m = _margins_g(runs, "tool_rendering", ".3f")
-    return f"{wall:.1f} N at the wall for {hand:.2f} N at the hand; margins {m[0]} J, {m[1]} J: pass"
+    return (f"{wall:.1f} N at the wall for {hand:.2f} N at the hand; margins {m[0]} J, "
+            f"{m[1]} J: pass")
 
 
 def tool_regrip(runs: Runs) -> str:
@@ -591,7 +601,8 @@ def pvfc_row(runs: Runs) -> str:
     v30, v7 = (guidance.path_speed(run, r.path) for r in RELEASES)
     predicted = (e30 / e7) ** 0.5
     t30, t7 = (guidance.time_to_catch_pose(run, r) for r in RELEASES)
-    return (f"a rest that leaves it {dq:.3f} deg and {sci(qd, '.0e')} rad/s from the first start. Path "
+    return (f"a rest that leaves it {dq:.3f} deg and {sci(qd, '.0e')} rad/s from the first "
+            f"start. Path "
             f"speeds {v30:.4f} and {v7:.5f} rad/s, ratio {v30 / v7:.4f}; the injected energies "
             f"({e30:.3f} J, {e7:.4f} J) predict {predicted:.4f} "
             f"({100 * (v30 / v7 / predicted - 1):+.3f} %). The path takes {t30:.2f} s and "
@@ -660,8 +671,10 @@ def correction_spread(runs: Runs) -> str:
     empty = [locked_empty(r) for r in (runs("contact_delay_35ms", **corrected("passivity")),
                                        runs("contact_delay_35ms", **corrected("nepce")))]
     return (f"corrected (passivity; nepce the same to {_ceil(nepce - fixed, 1):.1f} N, "
-            f"{_ceil(empty[1] - empty[0], 2):.2f} s) | zoh at 0.1 ms / 0.05 ms |\n|---|---|---|---|---|\n"
-            f"| `contact_delay_35ms` | contact force spread in the 2 s after the delay | {zoh:.1f} N | "
+            f"{_ceil(empty[1] - empty[0], 2):.2f} s) | zoh at 0.1 ms / 0.05 ms "
+            f"|\n|---|---|---|---|---|\n"
+            f"| `contact_delay_35ms` | contact force spread in the 2 s after the delay | "
+            f"{zoh:.1f} N | "
             f"{fixed:.1f} N | {fine:.1f} N / {finer:.1f} N |")
 
 
@@ -669,7 +682,8 @@ def correction_empty(runs: Runs) -> str:
     e = [locked_empty(r) for r in _correction_runs(runs, "contact_delay_35ms")]
     shares = [100 * r.audit()["bonds"]["contact"]["checks"]["coupling"]["fraction_of_net"]
               for r in _correction_runs(runs, "contact_delay_35ms")]
-    return (f"| | locked flywheel empty | {e[0]:.2f} s | {e[1]:.2f} s | {e[2]:.2f} s / {e[3]:.2f} s |\n"
+    return (f"| | locked flywheel empty | {e[0]:.2f} s | {e[1]:.2f} s | {e[2]:.2f} s / "
+            f"{e[3]:.2f} s |\n"
             f"| | created / net of the contact bond | {shares[0]:.1f} % | {shares[1]:.3f} % | "
             f"{shares[2]:.2f} % / {shares[3]:.2f} % |")
 

@@ -20,6 +20,7 @@ replaces another in a diagram with one line.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -27,6 +28,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
 from cosim.blocks.registry import register_block
+from cosim.files import DATA_LIMIT, read_bounded
 from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
@@ -326,7 +328,7 @@ class RecordedForce(Block):
             raise BlockConfigError("columns must name the time and two force columns",
                                    "columns")
         try:
-            table = pd.read_csv(path)
+            table = pd.read_csv(io.BytesIO(read_bounded(path, DATA_LIMIT)))
         except (OSError, ValueError) as exc:
             raise BlockConfigError(f"cannot read {path}: {exc}", "file") from None
         missing = [c for c in cols if c not in table.columns]

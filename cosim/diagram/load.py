@@ -29,6 +29,7 @@ from cosim.diagram.ssp import read_osp, read_ssp
 from cosim.diagram.schema import block_source_problems, check_schema, without_unknown_keys
 from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError, Location, Problem
+from cosim.files import not_a_regular_file, read_bounded
 
 #: The longest run, in base steps, that a diagram may ask for.
 
@@ -64,6 +65,9 @@ def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = 
     if not path.exists():
         raise DiagramError(Problem(f"file not found: {path}", named_at or Location(str(path)),
                                    yaml_path, "paths are relative to the file that names them"))
+    if why := not_a_regular_file(path):
+        raise DiagramError(Problem(f"cannot read {path}: {why}", named_at or Location(str(path)),
+                                   yaml_path))
     return resolve_includes(_read(path), chain + (path,))
 
 
@@ -81,7 +85,7 @@ def _read(path: Path) -> LocatedDoc:
 def _run_json(path: Path) -> LocatedDoc:
     """The diagram a run ran (``resolved`` in its run.json), to run it again."""
     try:
-        resolved = json.loads(path.read_text()).get("resolved")
+        resolved = json.loads(read_bounded(path).decode("utf-8")).get("resolved")
     except (OSError, ValueError) as exc:
         raise DiagramError(Problem(f"cannot read {path}: {exc}", Location(str(path)))) from None
     if not isinstance(resolved, dict):
@@ -119,6 +123,8 @@ def _resolve_block(block: LocatedDoc, chain: tuple[Path, ...], at: tuple) -> Loc
     if not path.exists():
         raise DiagramError(Problem(f"file not found: {path}", block.where(where), at + where,
                                    "paths are relative to the file that names them"))
+    if why := not_a_regular_file(path):
+        raise DiagramError(Problem(f"cannot read {path}: {why}", block.where(where), at + where))
     used = read_yaml(path)
     if not isinstance(used.data, dict):
         raise DiagramError(Problem("a block file must be a mapping (type or fmu, parameters, "

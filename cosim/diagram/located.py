@@ -19,6 +19,7 @@ from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 from cosim.errors import DiagramError, Location, Problem
+from cosim.files import read_bounded
 
 Path_ = tuple  # a YAML path: tuple of str keys and int indices
 
@@ -61,28 +62,37 @@ class LocatedDoc:
 MAX_VALUES = 1_000_000
 
 
+#: The most characters the strings of a document may expand to: an alias of a long
+#: string repeats it too (a 10 MB string aliased 1000 times is 10 GB).
+MAX_TEXT = 64 * 2**20
+
+
 class _Budget:
-    """Counts the values converted so far; refuses the one past :data:`MAX_VALUES`."""
+    """Counts the values and string characters converted so far; refuses the value past
+    :data:`MAX_VALUES` or the string past :data:`MAX_TEXT`."""
 
     def __init__(self, file: str):
-        self.file, self.left = file, MAX_VALUES
+        self.file, self.left, self.text_left = file, MAX_VALUES, MAX_TEXT
 
-    def take(self, path: Path_, locations: dict) -> None:
+    def take(self, path: Path_, locations: dict, text: int = 0) -> None:
         self.left -= 1
-        if self.left < 0:
+        self.text_left -= text
+        if self.left < 0 or self.text_left < 0:
             # the top-level key that expands: an alias's own line is its anchor's
             top = path[:1]
             where = locations.get(top) or Location(self.file)
+            what = (f"more than {MAX_VALUES:,} values" if self.left < 0 else
+                    f"more than {MAX_TEXT // 2**20} MiB of text")
             raise DiagramError(Problem(
-                f"the document expands to more than {MAX_VALUES:,} values (YAML aliases "
-                "repeat the node they name each time they are used)", where, top,
+                f"the document expands to {what} (YAML aliases repeat the node they name "
+                "each time they are used)", where, top,
                 "use fewer or less deeply nested aliases (*name), or split the data into "
                 "files"))
 
 
 def _plain(node: Any, path: Path_, file: str, locations: dict, budget: _Budget) -> Any:
     """Convert ruamel's round-trip nodes to plain data, recording locations."""
-    budget.take(path, locations)
+    budget.take(path, locations, len(node) if isinstance(node, str) else 0)
     if isinstance(node, CommentedMap):
         out = {}
         for key, value in node.items():
@@ -114,6 +124,20 @@ def _plain(node: Any, path: Path_, file: str, locations: dict, budget: _Budget) 
     if isinstance(node, float):
         return float(node)
     return node
+
+
+def load_value(text: str, file: str) -> Any:
+    """One YAML value (an override's ``VALUE``) as plain data, within a document's budget.
+
+    Raises
+    ------
+    ruamel.yaml.error.YAMLError
+        If the text is not valid YAML.
+    DiagramError
+        If its aliases expand past :data:`MAX_VALUES` values or :data:`MAX_TEXT`.
+    """
+    node = YAML(typ="rt").load(text)
+    return _plain(node, (), file, {(): Location(file)}, _Budget(file))
 
 
 #: Parsed documents kept per (text, file): a sweep or a test reads the same parts
@@ -179,10 +203,10 @@ def read_yaml(path: str | Path) -> LocatedDoc:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_bounded(path).decode("utf-8")
     except FileNotFoundError:
         raise DiagramError(Problem(f"file not found: {path}", Location(str(path)))) from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise DiagramError(Problem(f"cannot read {path}: {exc}", Location(str(path)))) from None
     return parse_yaml(text, str(path))
 

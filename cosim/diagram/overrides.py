@@ -11,10 +11,9 @@ from __future__ import annotations
 import re
 from typing import Any, Mapping
 
-from ruamel.yaml import YAML
 from ruamel.yaml.error import YAMLError
 
-from cosim.diagram.located import LocatedDoc
+from cosim.diagram.located import LocatedDoc, load_value
 from cosim.diagram.schema import allowed_keys
 from cosim.errors import DiagramError, Location, Problem, choices, did_you_mean
 
@@ -52,7 +51,7 @@ def parse_path(text: str) -> tuple:
 def parse_value(text: str) -> Any:
     """Read the value of an override as YAML (``300``, ``[1, 2]``, ``true``, ``abc``)."""
     try:
-        value = YAML(typ="safe").load(text)
+        value = load_value(text, "--set")
     except YAMLError:
         return text
     return text if value is None and text.strip() not in ("null", "~") else value
@@ -65,7 +64,13 @@ def split_override(item: str) -> tuple[str, Any]:
                                    suggestion="write it as PATH=VALUE, e.g. "
                                               "blocks.human.parameters.stiffness=300"))
     key, _, value = item.partition("=")
-    return key.strip(), parse_value(value.strip())
+    try:
+        return key.strip(), parse_value(value.strip())
+    except DiagramError as exc:     # the value expands past the budget: name the override
+        first = exc.problems[0]
+        what = first.message.removeprefix("the document ")
+        raise DiagramError(Problem(f"the value of {key.strip()} {what}", Location("--set"),
+                                   suggestion=first.suggestion)) from None
 
 
 def apply_overrides(doc: LocatedDoc, overrides: Mapping[str, Any]) -> None:
