@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-
 #: The most a file of each kind that cosim reads may hold [bytes]: a diagram (YAML,
 #: run.json, SSP/OSP XML) and a data file a block reads (a recorded profile).
 DOCUMENT_LIMIT = 16 * 2**20
@@ -116,7 +115,41 @@ def jsonable(value):
     return str(value)
 
 
-def cache_folder(kind: str) -> Path:
-    """``$COSIM_CACHE_DIR/<kind>`` if that is set, else ``~/.cache/cosim/<kind>``."""
+def cache_path(kind: str) -> Path:
+    """Where cosim caches things of ``kind`` (``fmus``, ``loops``, ``numba``, ``ssp``,
+    ``lti``): ``$COSIM_CACHE_DIR/<kind>`` if that is set, else ``~/.cache/cosim/<kind>``."""
     base = os.environ.get("COSIM_CACHE_DIR")
     return (Path(base).expanduser() if base else Path.home() / ".cache" / "cosim") / kind
+
+
+#: Cache folders found writable in this process, and the temporary ones that stand in
+#: for those that are not.
+_WRITABLE: set = set()
+_STAND_INS: dict = {}
+
+
+def cache_folder(kind: str) -> Path:
+    """The cache folder of ``kind`` (:func:`cache_path`), made if needed.
+
+    A cache that cannot be written (a read-only home, a path that is a file, a full
+    disk) costs only the caching: a temporary folder of this process stands in for
+    it (removed at exit), and a notice says so once.
+    """
+    folder = cache_path(kind)
+    if folder in _WRITABLE:
+        return folder
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        if folder not in _STAND_INS:
+            from cosim.notices import notice
+            from cosim.scratch import folder as scratch_folder
+            _STAND_INS[folder] = scratch_folder(f"cache-{kind}")
+            notice(f"the cache folder {folder} cannot be written ({exc.strerror or exc}): "
+                   f"using {_STAND_INS[folder]} for this run, so what it compiles is not "
+                   "kept (set COSIM_CACHE_DIR to a writable folder)")
+        return _STAND_INS[folder]
+    _WRITABLE.add(folder)
+    return folder

@@ -14,13 +14,14 @@ import os
 import sys
 from pathlib import Path
 
+from cosim.files import cache_folder
+
 
 def numba_cache_dir() -> Path:
     """Where cosim's compiled kernels are cached."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return Path(os.environ["NUMBA_CACHE_DIR"]).expanduser()
-    base = os.environ.get("COSIM_CACHE_DIR")
-    return (Path(base).expanduser() if base else Path.home() / ".cache" / "cosim") / "numba"
+    return cache_folder("numba")
 
 
 def place_numba_cache() -> None:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from cosim.diagram.located import LocatedDoc
 from cosim.errors import DiagramError, Location, Problem
+from cosim.files import cache_folder
 
 #: The annotation cosim writes with the base step (see cosim.export.ssp).
 ANNOTATION = "org.cosim.experiment"
@@ -271,8 +272,7 @@ class _Reader:
 def _unpack(archive: Path) -> Path:
     """The archive unpacked into the cache, once per content (reused while it exists)."""
     digest = hashlib.sha256(archive.read_bytes()).hexdigest()[:16]
-    root = Path(os.environ.get("COSIM_CACHE_DIR") or Path.home() / ".cache" / "cosim")
-    target = root / "ssp" / f"{archive.stem}-{digest}"
+    target = cache_folder("ssp") / f"{archive.stem}-{digest}"
     if (target / "SystemStructure.ssd").is_file():
         return target
     staging = target.with_name(f".{target.name}.{os.getpid()}.partial")

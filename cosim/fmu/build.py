@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import FmuBuildError, FmuNotFoundError
+from cosim.files import cache_folder
 from cosim.notices import notice
 
 __all__ = [
@@ -81,15 +82,8 @@ class _Build:
 
 
 def cache_dir() -> Path:
-    """Directory of built FMUs.
-
-    Returns
-    -------
-    Path
-        ``$COSIM_CACHE_DIR`` if set, else ``~/.cache/cosim/fmus``.
-    """
-    env = os.environ.get("COSIM_CACHE_DIR")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "cosim" / "fmus"
+    """Directory of built FMUs: :func:`cosim.files.cache_folder` ``("fmus")``."""
+    return cache_folder("fmus")
 
 
 def binary_platform(fmi_version: str) -> str:

@@ -90,7 +90,7 @@ def test_a_good_binary_is_tried_once_then_remembered(msd_path, tmp_path, monkeyp
     # A cache of its own: the session cache is shared by the xdist workers, and another
     # worker may remember a binary of its own between the two validations.
     monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path / "cache"))
-    cache = Path(os.environ["COSIM_CACHE_DIR"]) / "loadable"
+    cache = Path(os.environ["COSIM_CACHE_DIR"]) / "fmus" / "loadable"
     cosim.load(msd_path.parent.parent / "diagrams" / "examples" / "msd.yaml").validate()
     known = set(cache.iterdir())
     assert known

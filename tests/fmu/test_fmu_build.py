@@ -17,6 +17,7 @@ from fmpy.validation import validate_fmu
 
 import cosim
 from cosim.errors import FmuBuildError, FmuNotFoundError
+from cosim.files import cache_path
 from cosim.fmu import build
 from cosim.fmu.build import COMMON_DIR, build_fmu, resolve_fmu
 
@@ -27,10 +28,11 @@ FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
 
 @pytest.fixture(autouse=True)
 def cache(tmp_path, monkeypatch) -> Path:
-    """Every test builds into its own cache, never into ~/.cache."""
+    """Every test builds into its own cache, never into ~/.cache: the built FMUs'
+    folder of it."""
     path = tmp_path / "cache"
     monkeypatch.setenv("COSIM_CACHE_DIR", str(path))
-    return path
+    return path / "fmus"
 
 
 @pytest.fixture
@@ -162,7 +164,7 @@ def test_fmu_without_binary_is_rebuilt_from_its_sources(name, tmp_path, monkeypa
     other_cache = tmp_path / "other-cache"
     monkeypatch.setenv("COSIM_CACHE_DIR", str(other_cache))
     rebuilt = resolve_fmu(bare)
-    assert rebuilt.parent == other_cache and rebuilt.name.startswith(f"{name}-")
+    assert rebuilt.parent == other_cache / "fmus" and rebuilt.name.startswith(f"{name}-")
     assert validate_fmu(str(rebuilt)) == []
     kwargs = dict(stop_time=0.5, output_interval=1e-3, output=["x", "E_port"])
     a = fmpy.simulate_fmu(str(built), **kwargs)
@@ -234,11 +236,12 @@ def test_binary_exports_every_fmi_function_and_nothing_else(name, header, prefix
         assert exported == functions, "only FMI functions are exported (-fvisibility=hidden)"
 
 
-def test_cache_dir_default(monkeypatch):
+def test_every_cache_has_one_rule(monkeypatch):
     monkeypatch.delenv("COSIM_CACHE_DIR")
-    assert build.cache_dir() == Path.home() / ".cache" / "cosim" / "fmus"
+    assert cache_path("fmus") == Path.home() / ".cache" / "cosim" / "fmus"
     monkeypatch.setenv("COSIM_CACHE_DIR", "/some/where")
-    assert build.cache_dir() == Path("/some/where")
+    for kind in ("fmus", "loops", "numba", "ssp", "lti"):
+        assert cache_path(kind) == Path("/some/where") / kind
 
 
 @pytest.mark.slow

@@ -22,16 +22,14 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from cosim.fmu.build import cache_dir
+from cosim.files import cache_folder
 
 _LOADED: dict[str, object] = {}
 
 
 def loops_dir() -> Path:
-    """``$COSIM_CACHE_DIR/loops`` if that is set, else ``~/.cache/cosim/loops``."""
-    if os.environ.get("COSIM_CACHE_DIR"):
-        return cache_dir() / "loops"
-    return cache_dir().parent / "loops"
+    """The compiled loops' cache: :func:`cosim.files.cache_folder` ``("loops")``."""
+    return cache_folder("loops")
 
 
 @functools.lru_cache(maxsize=1)
