@@ -17,8 +17,70 @@ DOCUMENT_LIMIT = 16 * 2**20
 DATA_LIMIT = 256 * 2**20
 
 
+#: The most an archive (an FMU, an SSP) may unpack to [bytes], and the largest ratio of
+#: a member's unpacked to packed size above 1 MiB unpacked (a zip bomb's is 1000 or more;
+#: shared libraries and XML compress by 3-30).
+UNPACK_LIMIT = 2**30
+UNPACK_RATIO = 200
+
+
 class InputFileError(OSError):
     """A file cosim will not read: not a regular file, or larger than its limit."""
+
+
+def unzip_bounded(archive: Path, target: Path, limit: int = UNPACK_LIMIT) -> None:
+    """Unpack the zip ``archive`` into the folder ``target``, which it creates.
+
+    Every member must stay inside ``target`` (no absolute path, no ``..``), and the
+    whole must unpack to at most ``limit`` bytes, each member of more than 1 MiB at
+    most :data:`UNPACK_RATIO` times its packed size; the sizes are counted as the
+    bytes come, not taken from the archive's headers. On any failure ``target`` is
+    removed.
+
+    Raises
+    ------
+    InputFileError
+        What is wrong with the archive (a member outside, too large, a bomb).
+    OSError, zipfile.BadZipFile
+        When it cannot be read or written.
+    """
+    import shutil
+    import zipfile
+
+    target = Path(target)
+    target.mkdir(parents=True, exist_ok=True)
+    root = target.resolve()
+    try:
+        with zipfile.ZipFile(archive) as zf:
+            left = limit
+            for info in zf.infolist():
+                name = info.filename
+                inside = (root / name).resolve()
+                if name.startswith(("/", "\\")) or not inside.is_relative_to(root):
+                    raise InputFileError(f"the member {name!r} would be written outside the "
+                                         "folder it is unpacked into")
+                if info.is_dir():
+                    inside.mkdir(parents=True, exist_ok=True)
+                    continue
+                inside.parent.mkdir(parents=True, exist_ok=True)
+                written = 0
+                with zf.open(info) as source, open(inside, "wb") as out:
+                    while chunk := source.read(1 << 20):
+                        written += len(chunk)
+                        left -= len(chunk)
+                        if left < 0:
+                            raise InputFileError(
+                                f"it unpacks to more than {limit / 2**30:g} GiB, the most "
+                                "cosim unpacks")
+                        if written > (1 << 20) and written > UNPACK_RATIO * max(
+                                info.compress_size, 1):
+                            raise InputFileError(
+                                f"the member {name!r} unpacks to more than {UNPACK_RATIO} "
+                                "times its packed size (a zip bomb?)")
+                        out.write(chunk)
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)
+        raise
 
 
 def not_a_regular_file(path: Path) -> str | None:

@@ -174,6 +174,11 @@ def _parse(text: str, file: str) -> LocatedDoc:
     yaml.allow_duplicate_keys = False
     try:
         node = yaml.load(text)
+    except RecursionError:
+        raise DiagramError(Problem("the document nests lists or mappings deeper than "
+                                   "Python's recursion limit lets cosim read", Location(file),
+                                   suggestion="flatten the data, or keep it in a data file")
+                           ) from None
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         loc = Location(file, mark.line + 1, mark.column + 1) if mark else Location(file)
@@ -189,7 +194,13 @@ def _parse(text: str, file: str) -> LocatedDoc:
     except YAMLError as exc:  # pragma: no cover - ruamel raises marked errors for syntax
         raise DiagramError(Problem(f"malformed YAML: {exc}", Location(file))) from None
     locations = {(): Location(file, 1, 1)}
-    data = _plain(node, (), file, locations, _Budget(file))
+    try:
+        data = _plain(node, (), file, locations, _Budget(file))
+    except RecursionError:
+        raise DiagramError(Problem("the document nests lists or mappings deeper than "
+                                   "Python's recursion limit lets cosim read", Location(file),
+                                   suggestion="flatten the data, or keep it in a data file")
+                           ) from None
     return LocatedDoc(data if data is not None else {}, locations, file)
 
 

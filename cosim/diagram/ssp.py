@@ -29,7 +29,7 @@ from pathlib import Path
 
 from cosim.diagram.located import LocatedDoc
 from cosim.errors import DiagramError, Location, Problem
-from cosim.files import cache_folder
+from cosim.files import cache_folder, unzip_bounded
 
 #: The annotation cosim writes with the base step (see cosim.export.ssp).
 ANNOTATION = "org.cosim.experiment"
@@ -276,14 +276,11 @@ def _unpack(archive: Path) -> Path:
     if (target / "SystemStructure.ssd").is_file():
         return target
     staging = target.with_name(f".{target.name}.{os.getpid()}.partial")
-    with zipfile.ZipFile(archive) as zf:
-        for member in zf.namelist():
-            inside = (staging / member).resolve()
-            if not inside.is_relative_to(staging.resolve()):
-                raise DiagramError(Problem(f"{archive}: the member {member!r} would be "
-                                           "written outside the archive's folder",
-                                           Location(str(archive))))
-        zf.extractall(staging)
+    try:
+        unzip_bounded(archive, staging)     # removes staging on failure
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise DiagramError(Problem(f"cannot unpack {archive}: {exc}",
+                                   Location(str(archive)))) from None
     try:
         os.replace(staging, target)
     except OSError:   # another process unpacked it meanwhile

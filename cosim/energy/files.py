@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pandas as pd
+from pyarrow import ArrowException
 
 from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
@@ -43,7 +44,12 @@ def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
                 raise RunFilesError(f"{path} is not the series {info_path} was written with "
                                     "(its sha256 differs): the folder mixes files of two "
                                     "runs; rerun the diagram into a fresh --out")
-            return info, reader(path)
+            try:
+                return info, reader(path)
+            except (OSError, ValueError, ArrowException) as exc:
+                raise RunFilesError(f"cannot read {path} ({type(exc).__name__}: {exc}): the "
+                                    "run's series is damaged; run it again (cosim rerun "
+                                    f"{directory})") from None
     wanted = " or ".join(recorded) if recorded is not None else \
         "timeseries.parquet or timeseries.csv"
     raise RunFilesError(f"{directory} has no {wanted}")

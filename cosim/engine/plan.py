@@ -392,6 +392,11 @@ class Plan:
                     problems.add(f"event names unknown block '{spec.block}'", where,
                                  spec.path + ("block",), did_you_mean(spec.block, index))
                 continue
+            if not math.isfinite(spec.at):
+                problems.add(f"event time {spec.at} is not a finite number of seconds", where,
+                             spec.path + ("at",), f"give a time in [{self.start:g}, "
+                             f"{self.stop:g}] s")
+                continue
             if spec.at < self.start:
                 problems.add(f"event time {spec.at} s is before the start, {self.start} s",
                              where, spec.path + ("at",))

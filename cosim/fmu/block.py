@@ -13,6 +13,7 @@ in :mod:`cosim.fmu.kinds`.
 from __future__ import annotations
 
 import ctypes
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError
 from cosim.errors import FmuError, FmuLoadError, choices, did_you_mean
+from cosim.files import unzip_bounded
 from cosim.fmu.binary import check_before_loading
 from cosim.fmu.build import binary_platform, resolve_fmu
 from cosim.fmu.description import FmuInterface, read_interface
@@ -290,10 +292,11 @@ class FmuBlock(Block):
     # ----------------------------------------------------------------- binding
     def bind(self, u: np.ndarray, x: np.ndarray, p: np.ndarray, y: np.ndarray) -> None:
         """Instantiate the FMU and resolve value references and pointers to plan memory."""
-        # fmpy is imported when an FMU is first bound: it takes about 0.5 s.
-        from fmpy import extract
         self._unzip_dir = folder("fmu")
-        extract(str(self.fmu_path), unzipdir=self._unzip_dir)
+        try:
+            unzip_bounded(self.fmu_path, self._unzip_dir)
+        except (OSError, zipfile.BadZipFile) as exc:
+            raise FmuLoadError(f"cannot unpack {self.fmu_path}: {exc}") from None
         solver = dict(substeps=self.substeps, solver=self.solver, rtol=self.rtol,
                       atol=self.atol) if self.model_exchange else {}
         identifier = self.iface.model_identifiers[self.fmi_type]

@@ -81,10 +81,15 @@ def _connect(scheduler: str | None, workers: int | None):
         except BaseException:
             cluster.close()
             raise
-    if os.path.isfile(scheduler):
-        client = distributed.Client(scheduler_file=scheduler)
-    else:
-        client = distributed.Client(scheduler)
+    try:
+        if os.path.isfile(scheduler):
+            client = distributed.Client(scheduler_file=scheduler)
+        else:
+            client = distributed.Client(scheduler)
+    except (ValueError, OSError, TimeoutError) as exc:
+        raise SweepError(f"cannot reach the Dask scheduler {scheduler!r}: {exc} (give its "
+                         "address as `dask scheduler` prints it, tcp://HOST:8786, or its "
+                         "scheduler file)") from None
     try:
         client.wait_for_workers(workers or 1, timeout=WORKER_WAIT_S)
     except BaseException as exc:
