@@ -271,9 +271,14 @@ class FmiCallError(FmuError):
     def __init__(self, function: str, status: int, log):
         self.function = function
         self.status = status
+        logged = (f"; the FMU logged:{log.tail()}" if log.messages else
+                  " (the FMU logged nothing)")
+        if not function.startswith("fmi"):   # the model-exchange integrator's own stop
+            super().__init__(f"the model-exchange integrator stopped: {function}"
+                             + (f"; the FMU logged:{log.tail()}" if log.messages else ""))
+            return
         super().__init__(f"{function} returned {FMI_STATUS_NAMES.get(status, status)}"
-                         + (f"; the FMU logged:{log.tail()}" if log.messages else
-                            " (the FMU logged nothing)"))
+                         + logged)
 
 
 # ============================================================================ running

@@ -65,7 +65,11 @@ FUNCTIONS = (("fmi2SetTime", SET_TIME), ("fmi2SetContinuousStates", ARRAY),
 EXTRA_CODES = ("fmi2NewDiscreteStates (terminateSimulation)",
                "adaptive step below 1e-14 max(1, |t|) s (the model is too stiff for the "
                "tolerance)",
-               "the adaptive step's error estimate is not finite (NaN or Inf derivatives)")
+               "the adaptive step's error estimate is not finite (NaN or Inf derivatives)",
+               "chattering: more than 1000 events within one step (events accumulate, as in "
+               "a Zeno model such as a ball whose bounces shrink to nothing)",
+               "fmi2NewDiscreteStates asked for another iteration 1000 times (the event "
+               "iteration does not converge)")
 #: What failed, by the code the integrator returns.
 FAILURES = tuple(name for name, _ in FUNCTIONS) + EXTRA_CODES
 
@@ -80,6 +84,8 @@ SETTINGS = ("substeps", "method", "rtol", "atol")
 
 _LOCATE_ITERATIONS = 80
 _MIN_STEP = 1e-14
+#: The most events one step may take, and the most iterations of one event iteration.
+_MAX_EVENTS = 1000
 
 
 class MeWork:
@@ -273,13 +279,15 @@ def me_event_iteration(f, c, info):
     """fmi2NewDiscreteStates until the FMU needs no more (the event iteration)."""
     info[0] = 1  # newDiscreteStatesNeeded
     addr = info.ctypes.data
-    while info[0] == 1:
+    for _ in range(_MAX_EVENTS):
         st = f[8](c, addr)
         if st > 1:
             return 8, st
         if info[1] == 1:  # terminateSimulation
             return 9, 3
-    return -1, 0
+        if info[0] != 1:
+            return -1, 0
+    return 13, 3
 
 
 @njit(cache=True)
@@ -349,8 +357,12 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
     ``dt_full`` (> 0 for RK4) is the step length of the whole window, h / substeps as the
     co-simulation FMUs compute it (t_end - t can differ from it in the last bit)."""
     t_start = t
+    events = 0
     while t < t_end:
+        if events > _MAX_EVENTS:
+            return 12, 3
         if info[4] == 1 and next_event[0] <= t:  # a time event due already (rounding): now
+            events += 1
             stats[1] += 1
             code, st = me_prepare(f, c, t, x)
             if code >= 0:
@@ -413,6 +425,7 @@ def _advance(f, c, t, t_end, dt_full, x, k, xs, x0, z, z_old, z_try, info, next_
         if st > 1:
             return 5, st
         if flags[0] == 1 or timed:
+            events += 1
             stats[1] += 1
             code, st = _handle_event(f, c, t_new, x, z_old, info)
             if code >= 0:

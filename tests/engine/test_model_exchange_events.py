@@ -190,3 +190,16 @@ blocks:
   ball: {{fmu: {BALL}, fmi_type: ModelExchange, solver: cvode}}
 """).plan()
     assert "solver" in str(err.value) and "rk45" in str(err.value)
+
+
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_a_zeno_ball_stops_at_its_accumulation_time_with_a_located_message(engine):
+    """e = 0.5 and v_min = 0 (the model allows it): the bounces accumulate at
+    t_Z = sqrt(2 h0 / g) (1 + e) / (1 - e) = 1.3546 s. The integrator stops there with
+    a message, in both loops, instead of taking events forever."""
+    r = ball(stop=3.0, engine=engine, parameters="{e: 0.5, v_min: 0.0}")
+    t_zeno = math.sqrt(2 * 1.0 / G) * 1.5 / 0.5
+    assert r.status == "failed"
+    assert "chattering: more than 1000 events within one step" in str(r.error)
+    assert r.error.block == "ball" and abs(r.error.time - t_zeno) <= 0.01
+    assert r.times[-1] == pytest.approx(r.error.time - 0.01)   # what came before is kept
