@@ -9,6 +9,7 @@ directory or the command line is invalid.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import os
 import signal
@@ -28,6 +29,7 @@ from cosim.report import summary_text, write_reports
 from cosim.report.content import checks_line
 from cosim.result import changed_files
 from cosim.run_folder import RunFolder, default_target
+from cosim.watchdog import watched
 
 
 def _overrides(items: list[str] | None) -> dict:
@@ -69,6 +71,17 @@ def _signals_held():
             handler(arrived[0], None)
         else:
             raise KeyboardInterrupt
+
+
+def _positive_float(text: str) -> float:
+    """An argparse type: a number > 0 (``--timeout``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{value} is not a positive number of seconds")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -120,7 +133,8 @@ def cmd_run(args) -> int:
     folder = _claim_folder(args.out, _named_after(Path(args.diagram)), args.force)
     fmt = args.format or ("csv" if args.csv else "parquet")
     try:
-        with _signals_stop_the_run():
+        with _signals_stop_the_run(), watched(getattr(args, "timeout", None),
+                                              abandon=folder.abandon):
             result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
                                  engine=args.engine, profile=args.profile,
                                  progress=not args.quiet)
@@ -371,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="one line: status, passivity verdict, folder (no progress bar, "
                      "no summary, no notices)")
     run.add_argument("--strict", action="store_true", help=_STRICT)
+    run.add_argument("--timeout", type=_positive_float, metavar="SECONDS",
+                     help="wall-clock limit of the loop: stops it as Ctrl-C does, keeping "
+                          "what was recorded")
     run.set_defaults(func=cmd_run)
 
     rer = sub.add_parser("rerun", help="run a run folder's diagram again (as recorded in its "
@@ -494,6 +511,8 @@ class _PipeSafe:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if not faulthandler.is_enabled():   # a crash in an FMU says where the loop was
+        faulthandler.enable()
     if not isinstance(sys.stdout, _PipeSafe):
         sys.stdout = _PipeSafe(sys.stdout)
     warnings.showwarning = _show_warning

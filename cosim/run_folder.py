@@ -172,6 +172,11 @@ class RunFolder:
                 except OSError:
                     pass
 
+    def abandon(self) -> None:
+        """:meth:`discard` then :meth:`release`: what a process that ends now leaves."""
+        self.discard()
+        self.release()
+
     def release(self) -> None:
         """Give up the lock (and its file); safe to call twice."""
         if self._lock is not None:

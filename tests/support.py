@@ -125,3 +125,27 @@ def without_energy_annotation(source_fmu, into) -> "Path":
         raise ValueError(f"{description} has no VendorAnnotations to remove")
     description.write_text(bare)
     return copy
+
+
+class ForeignCall(Block):
+    """Calls ``spin()`` of the shared library ``library`` once its time reaches
+    ``stuck_at`` [s]: a C loop that never returns (an FMU whose step hangs), deaf to
+    signals. Before that its output is the time."""
+
+    type_name = "test.ForeignCall"
+    parameters = (Parameter("library", "", kind="any", tunable=False),
+                  Parameter("stuck_at", 0.5, "s", tunable=False))
+    outputs = (Signal("y", 1, "s"),)
+
+    def configure(self) -> None:
+        import ctypes
+        self.spin = ctypes.CDLL(self.params["library"]).spin if self.params["library"] \
+            else None
+
+    def output(self, t, u, x, p, y):
+        y[0] = t
+        if self.spin is not None and t >= self.params["stuck_at"]:
+            self.spin()
+
+    def update(self, t, h, u, x, p):
+        pass

@@ -1,0 +1,112 @@
+"""A run that does not stop when asked is stopped: ``--timeout`` and a watchdog.
+
+Python runs its signal handlers in the main thread between bytecodes, so a loop
+stuck inside a foreign call (an FMU's ``fmi2DoStep`` that never returns) is deaf to
+Ctrl-C, SIGTERM and SIGHUP. :func:`watched` wraps the loop:
+
+* after ``timeout_s`` of wall time it raises :class:`~cosim.errors.Terminated`
+  (``stopped by --timeout ...``) in the main thread, through SIGALRM, so that the
+  loop stops as on Ctrl-C and what was recorded is written;
+* a watchdog thread learns of every stop signal the moment it arrives (the C-level
+  handler writes it to a wakeup pipe, whatever the main thread is doing); if the
+  loop has not stopped ``grace_s`` seconds later, it calls ``abandon`` (which
+  removes the unfinished run folder), says on stderr that the loop is stuck and
+  ends the process: exit 124 after a timeout, 128 + the signal otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import sys
+import threading
+import time
+from contextlib import contextmanager
+from typing import Callable
+
+from cosim.errors import Terminated
+
+#: Seconds a loop has to act on a stop signal before the watchdog ends the process.
+GRACE_S = 10.0
+#: The signals that stop a run.
+STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGALRM)
+
+
+@contextmanager
+def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
+            abandon: Callable[[], None] | None = None):
+    """Run the block inside under a timeout and a watchdog (see the module).
+
+    Parameters
+    ----------
+    timeout_s : float, optional
+        Wall-clock limit [s]; None: none.
+    grace_s : float
+        How long the loop has to stop after a stop signal [s].
+    abandon : callable, optional
+        Called by the watchdog before it ends the process (clean up what is
+        unfinished); must not block.
+    """
+    if timeout_s is not None and not timeout_s > 0:
+        raise ValueError(f"the timeout must be positive, got {timeout_s}")
+    read_end, write_end = os.pipe()
+    os.set_blocking(write_end, False)
+    previous_fd = signal.set_wakeup_fd(write_end, warn_on_full_buffer=False)
+
+    def timed_out(signum, frame):
+        raise Terminated(f"stopped by --timeout after {timeout_s:g} s of wall time")
+
+    previous_alarm = signal.signal(signal.SIGALRM, timed_out)
+    done = threading.Event()
+    thread = threading.Thread(target=_watch, name="cosim-watchdog", daemon=True,
+                              args=(read_end, done, timeout_s, grace_s, abandon))
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        os.write(write_end, b"\0")          # wake the watchdog so that it sees done
+        thread.join()
+        signal.set_wakeup_fd(previous_fd)
+        signal.signal(signal.SIGALRM, previous_alarm)
+        os.close(read_end)
+        os.close(write_end)
+
+
+def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_s: float,
+           abandon: Callable[[], None] | None) -> None:
+    deadline = time.monotonic() + timeout_s if timeout_s is not None else None
+    asked = None          # (signal, when) of the first stop signal
+    while not done.is_set():
+        now = time.monotonic()
+        waits = [t - now for t in (deadline, asked and asked[1] + grace_s) if t is not None]
+        ready, _, _ = select.select([read_end], [], [], max(0.0, min(waits)) if waits else None)
+        if done.is_set():
+            return
+        if ready:
+            for number in os.read(read_end, 64):
+                if number in STOPS and asked is None:
+                    asked = (signal.Signals(number), time.monotonic())
+        now = time.monotonic()
+        if deadline is not None and now >= deadline:
+            deadline = None
+            os.kill(os.getpid(), signal.SIGALRM)      # the main thread's handler stops it
+        if asked is not None and now >= asked[1] + grace_s and not done.is_set():
+            _give_up(asked[0], grace_s, timeout_s, abandon)
+
+
+def _give_up(stop: signal.Signals, grace_s: float, timeout_s: float | None,
+             abandon: Callable[[], None] | None) -> None:
+    what = f"--timeout {timeout_s:g} s" if stop == signal.SIGALRM else stop.name
+    try:
+        if abandon is not None:
+            abandon()
+    finally:
+        sys.stderr.write(
+            f"error: the loop did not stop within {grace_s:g} s of {what}: a block is stuck "
+            "in a call that never returns (an FMU's step?); ending the process without "
+            "the recording (run it again with --engine python and a shorter --stop-time "
+            "to see where)\n")
+        sys.stderr.flush()
+        os._exit(124 if stop == signal.SIGALRM else 128 + int(stop))

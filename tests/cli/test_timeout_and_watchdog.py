@@ -1,0 +1,91 @@
+"""cosim run --timeout stops the loop and keeps the recording; a loop stuck in a
+foreign call is ended by the watchdog instead of hanging forever."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from ..conftest import ROOT
+
+LONG = """
+time: {start: 0, stop: 100000, step: 0.001}
+engine: python
+record: {every: 1000}
+blocks:
+  src: {type: Sine}
+"""
+
+STUCK = """
+time: {{start: 0, stop: 10, step: 0.01}}
+engine: python
+blocks:
+  call: {{type: "tests.support:ForeignCall", parameters: {{library: {library}, stuck_at: 0.5}}}}
+"""
+
+
+def cosim(*argv, timeout=300, **kwargs):
+    return subprocess.run([sys.executable, "-m", "cosim", *argv], capture_output=True,
+                          text=True, cwd=ROOT, timeout=timeout, **kwargs)
+
+
+@pytest.mark.slow
+def test_timeout_stops_the_loop_and_keeps_what_was_recorded(tmp_path):
+    diagram = tmp_path / "long.yaml"
+    diagram.write_text(LONG)
+    out = tmp_path / "run"
+    done = cosim("run", str(diagram), "--timeout", "3", "--out", str(out), "--no-report")
+    assert done.returncode == 1, done.stderr[-2000:]
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    assert "stopped by --timeout after 3 s of wall time" in info["error"]
+    series = pd.read_parquet(out / "timeseries.parquet")
+    assert 0.0 < series["time"].iloc[-1] < 100000.0 and len(series) > 10
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_a_loop_stuck_in_a_foreign_call_is_ended_with_a_message_and_no_litter(tmp_path):
+    source = tmp_path / "spin.c"
+    source.write_text("void spin(void) { for (;;) { __asm__ volatile(\"\"); } }\n")
+    library = tmp_path / "libspin.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-o", str(library), str(source)],
+                   check=True)
+    diagram = tmp_path / "stuck.yaml"
+    diagram.write_text(STUCK.format(library=library))
+    out = tmp_path / "run"
+    # SIGTERM while stuck: the watchdog gives the loop its grace, then ends the process
+    child = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(diagram), "--out",
+                              str(out), "--no-report", "--quiet"], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)                     # past 0.5 s of simulated time: spinning
+    assert child.poll() is None
+    started = time.monotonic()
+    child.send_signal(signal.SIGTERM)
+    _, stderr = child.communicate(timeout=120)
+    assert child.returncode == 128 + signal.SIGTERM
+    assert time.monotonic() - started < 60
+    assert "did not stop within 10 s of SIGTERM: a block is stuck" in stderr
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")]  # no lock, staging
+    # --timeout alone ends it the same way, with the timeout's exit status
+    done = cosim("run", str(diagram), "--out", str(tmp_path / "run2"), "--no-report",
+                 "--timeout", "5")
+    assert done.returncode == 124
+    assert "did not stop within 10 s of --timeout 5 s" in done.stderr
+
+
+def test_timeout_must_be_a_positive_number(capsys):
+    from cosim.cli import main
+    for bad in ("0", "-1", "abc", "inf"):
+        with pytest.raises(SystemExit):
+            main(["run", str(ROOT / "diagrams" / "examples" / "msd.yaml"), "--timeout", bad])
+    assert "positive number" in capsys.readouterr().err
