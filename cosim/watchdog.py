@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from typing import Callable
+from collections.abc import Callable
 
 from cosim.errors import Terminated
 

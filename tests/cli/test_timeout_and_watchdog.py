@@ -4,7 +4,6 @@ foreign call is ended by the watchdog instead of hanging forever."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import subprocess
