@@ -22,8 +22,8 @@ import signal
 import sys
 import threading
 import time
-from contextlib import contextmanager
 from collections.abc import Callable
+from contextlib import contextmanager
 
 from cosim.errors import Terminated
 
