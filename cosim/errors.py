@@ -9,6 +9,7 @@ wrong and, where one exists, a suggestion. Faults while the loop runs become a
 from __future__ import annotations
 
 import difflib
+import re
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -41,6 +42,10 @@ class Location:
         return self
 
 
+#: A name as diagrams and tables use them: a key, a column, a block (a path of them).
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.,'()\-\[\]]{0,79}")
+
+
 def format_path(path: Sequence[str | int]) -> str:
     """Render a YAML path such as ``("blocks", "plant", "step")`` as ``blocks.plant.step``."""
     text = ""
@@ -48,7 +53,7 @@ def format_path(path: Sequence[str | int]) -> str:
         if isinstance(key, int):
             text += f"[{key}]"
         else:
-            text += ("." if text else "") + str(key)
+            text += ("." if text else "") + (str(key) if _NAME.fullmatch(str(key)) else "<?>")
     return text or "<top level>"
 
 
@@ -100,6 +105,14 @@ def shown(value: object, limit: int = SHOWN_CHARS) -> str:
     """``repr(value)``, cut to ``limit`` characters (a message never quotes a whole file)."""
     text = repr(value)
     return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
+
+
+def shown_name(name: object) -> str:
+    """``'name'`` for something that looks like a name; otherwise a note that it is not
+    quoted: a line of a file that is no diagram or table (``include: /etc/shadow``)
+    must not appear in a message."""
+    text = str(name)
+    return f"'{text}'" if _NAME.fullmatch(text) else "(not quoted: it is no name)"
 
 
 class CosimError(Exception):

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.block import Block, BlockConfigError, PowerPortDecl
+from cosim.errors import shown_name
 from cosim.blocks.registry import register_block
 from cosim.files import DATA_LIMIT, read_bounded
 from cosim.kernel import kernel
@@ -333,8 +334,9 @@ class RecordedForce(Block):
             raise BlockConfigError(f"cannot read {path}: {exc}", "file") from None
         missing = [c for c in cols if c not in table.columns]
         if missing:
-            raise BlockConfigError(f"{path.name} has no column(s) {missing}; it has "
-                                   f"{list(table.columns)}", "columns")
+            found = ", ".join(shown_name(c) for c in table.columns[:12])
+            raise BlockConfigError(f"{path.name} has no column(s) {missing}; its header "
+                                   f"holds {found}", "columns")
         data = table[cols].to_numpy(dtype=float)
         if len(data) < 1 or not np.all(np.isfinite(data)):
             raise BlockConfigError(f"{path.name} must hold finite numbers", "file")

@@ -18,7 +18,7 @@ import copy
 import jsonschema
 
 from cosim.diagram.located import LocatedDoc
-from cosim.errors import Problem, choices, did_you_mean, shown
+from cosim.errors import Problem, choices, did_you_mean, shown, shown_name
 from cosim.plugins import Registry
 
 _number = {"type": "number"}
@@ -272,7 +272,7 @@ def _describe(error: jsonschema.ValidationError) -> tuple[str, str | None, tuple
         extra = [k for k in error.instance if k not in allowed]
         key = extra[0] if extra else "?"
         hint = did_you_mean(key, allowed) or f"allowed keys: {choices(allowed)}"
-        return f"unknown key '{key}'", hint, path + (key,)
+        return f"unknown key {shown_name(key)}", hint, path + (key,)
     if error.validator == "required":
         hint = ("give it in the YAML or with --set time.KEY=VALUE (an SSP or OSP-IS file "
                 "may not say it)".replace("KEY", str(error.message).split("'")[1])

@@ -187,12 +187,15 @@ def build_fmu(source: str | os.PathLike, *, cache: str | os.PathLike | None = No
     root = Path(cache).expanduser() if cache is not None else cache_dir()
     root.mkdir(parents=True, exist_ok=True)
     target = root / f"{spec.model_identifier}-{digest}.fmu"
-    if target.is_file() and not force:
+    if _intact(target) and not force:
         return target
     with open(root / f".{target.stem}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
-        if target.is_file() and not force:  # built by another process meanwhile
+        if _intact(target) and not force:  # built by another process meanwhile
             return target
+        if target.exists():
+            notice(f"the cached {target.name} is damaged (not a whole zip archive): "
+                   "building it again")
         notice(f"building FMU {spec.model_identifier} from its C sources ({cc}), "
                "first use only ...")
         with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
@@ -212,6 +215,17 @@ def build_fmu(source: str | os.PathLike, *, cache: str | os.PathLike | None = No
 
 
 # ----------------------------------------------------------------- internals
+
+def _intact(fmu: Path) -> bool:
+    """A cached build is a whole zip archive (a truncated or overwritten one is not)."""
+    if not fmu.is_file():
+        return False
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            return zf.testzip() is None
+    except (OSError, zipfile.BadZipFile):
+        return False
+
 
 def _read_model_description(xml: bytes, label: str) -> tuple[str, str, str]:
     """Return (fmiVersion, modelIdentifier, guid or instantiationToken)."""

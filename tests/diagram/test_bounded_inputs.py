@@ -93,3 +93,21 @@ def test_sizes_that_allocate_are_checked_before_they_do():
     text = str(err.value)
     assert "would hold 4,000,000,000,009 state values" in text and f"{MAX_STATE_VALUES:,}" in text
     assert "channels = 1,000,000,000 makes signal 'u' longer than" in text
+
+
+def test_a_foreign_file_named_as_a_diagram_or_table_is_not_quoted(tmp_path):
+    secret = "sEcReT:*:20228:0:99999:7:::"
+    (tmp_path / "secret").write_text(secret + "\n")
+    (tmp_path / "inc.yaml").write_text(f"include: {tmp_path / 'secret'}\n" + SINE)
+    with pytest.raises(DiagramError) as err:
+        cosim.load(tmp_path / "inc.yaml")
+    assert "sEcReT" not in str(err.value) and "unknown key (not quoted" in str(err.value)
+    (tmp_path / "rf.yaml").write_text("time: {stop: 1, step: 0.1}\nblocks:\n  hand:\n"
+                                      f"    type: RecordedForce\n    parameters: {{file: "
+                                      f"{tmp_path / 'secret'}}}\n")
+    with pytest.raises(CosimError) as err:
+        cosim.load(tmp_path / "rf.yaml").plan()
+    assert "sEcReT" not in str(err.value) and "has no column(s)" in str(err.value)
+    # a misspelt key of a diagram is still quoted, with its suggestion
+    with pytest.raises(DiagramError, match="unknown key 'blcks' \\(did you mean 'blocks'"):
+        cosim.loads("time: {stop: 1, step: 0.1}\nblcks: {}\n")

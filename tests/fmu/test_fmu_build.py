@@ -287,3 +287,12 @@ def test_a_duplicate_or_empty_variable_name_is_a_located_error(tmp_path, name):
     assert problem.path == ("blocks", "plant", "fmu")
     assert (f"the variable name {name!r} twice" if name else "a variable without a name") \
         in problem.message
+
+
+def test_a_damaged_cached_build_is_built_again(cache, compile_calls):
+    first = resolve_fmu(FMUS / "msd")
+    first.write_bytes(first.read_bytes()[:1000])        # truncated, as a full disk leaves it
+    again = resolve_fmu(FMUS / "msd")
+    assert again == first and len(compile_calls) == 2
+    with zipfile.ZipFile(again) as zf:
+        assert zf.testzip() is None and "modelDescription.xml" in zf.namelist()
