@@ -290,12 +290,14 @@ def cmd_sweep(args) -> int:
     from cosim.sweep import parse_grid, parse_ranges, run_sweep  # Dask: only for a sweep
     folder = _claim_folder(args.out, Path(args.experiment), args.force)
     try:
-        frame = run_sweep(args.experiment, parse_grid(args.grid), parse_ranges(args.range),
-                          random=args.random, seed=args.seed, scheduler=args.scheduler,
-                          workers=args.workers, out=folder.staging,
-                          keep_series=args.keep_series, timeout_s=args.timeout,
-                          progress=not args.quiet, overrides=_overrides(args.set),
-                          validate=args.validate, reuse=not args.fresh)
+        with _signals_stop_the_run():   # SIGTERM, SIGHUP: as Ctrl-C, the finished rows kept
+            frame = run_sweep(args.experiment, parse_grid(args.grid), parse_ranges(args.range),
+                              random=args.random, seed=args.seed,
+                              scheduler=args.scheduler, workers=args.workers,
+                              out=folder.staging, keep_series=args.keep_series,
+                              timeout_s=args.timeout, progress=not args.quiet,
+                              overrides=_overrides(args.set), validate=args.validate,
+                              reuse=not args.fresh)
         out = folder.commit()
     finally:
         folder.discard()

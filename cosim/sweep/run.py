@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import time
 import uuid
 from collections.abc import Mapping
@@ -282,7 +283,17 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
                 "status_counts": {str(k): int(v) for k, v in
                                   frame["status"].map(_status_kind).value_counts().items()},
                 "wall_time_s": wall}
-        write_results(out, frame, axes, info)
+        try:
+            write_results(out, frame, axes, info)
+        except OSError as exc:       # a full disk: the rows are kept elsewhere if they can be
+            rescue = Path(tempfile.mkdtemp(prefix="cosim-rescue-sweep-"))
+            try:
+                frame.to_parquet(rescue / "sweep.parquet")
+            except OSError:
+                rescue = None
+            raise SweepError(f"could not write the sweep into {out}: {exc}; " + (
+                f"its {len(frame)} rows are saved in {rescue / 'sweep.parquet'}" if rescue
+                else "its rows could not be saved anywhere")) from None
     return frame
 
 

@@ -18,7 +18,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from cosim.errors import DiagramError
+from cosim.errors import DiagramError, SweepError
 from cosim.sweep import (
     make_points,
     parse_grid,
@@ -382,3 +382,44 @@ def test_a_heatmap_of_close_values_annotates_them_relative_to_the_mean(monkeypat
     frame["margin_J:g.passivity"] = [1.0, 2.0, 3.0, 4.0]
     _fig_heatmap(frame, ["a", "b"], "margin_J:g.passivity")
     assert "2" in said and not any("%" in s for s in said)
+
+
+@pytest.mark.slow
+def test_sigterm_keeps_the_finished_rows_of_cosim_sweep(tmp_path, monkeypatch):
+    """SIGTERM (or SIGHUP) stops a sweep as Ctrl-C does: the rows of the finished points
+    are written, the others say interrupted, exit 1."""
+    from cosim.cli import main
+    real, seen = sweep_run._outcome, []
+
+    def outcome_then_sigterm(future, index, deaths=None):
+        row = real(future, index, deaths)
+        seen.append(index)
+        if len(seen) == 2:
+            threading.Timer(0.05, signal.pthread_kill,
+                            (threading.main_thread().ident, signal.SIGTERM)).start()
+        return row
+
+    monkeypatch.setattr(sweep_run, "_outcome", outcome_then_sigterm)
+    out = tmp_path / "sweep"
+    code = main(["sweep", str(OSCILLATOR), "--grid", "time.stop=0.5,0.6,300",
+                 "--set", "engine=python", "--out", str(out), "--quiet"])
+    assert code == 1
+    rows = pd.read_parquet(out / "sweep.parquet")
+    assert rows["status"].tolist() == ["ok", "ok", "interrupted"]
+
+
+@pytest.mark.slow
+def test_a_sweep_that_cannot_write_its_rows_saves_them_elsewhere(tmp_path, monkeypatch):
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sweep_run, "write_results", full_disk)
+    with pytest.raises(SweepError) as err:
+        run_sweep(OSCILLATOR, {"time.stop": [0.1, 0.2]}, out=tmp_path / "out", progress=False)
+    message = str(err.value)
+    assert "No space left on device" in message and "its 2 rows are saved in" in message
+    rescue = Path(message.split("saved in ")[1])
+    try:
+        assert pd.read_parquet(rescue)["status"].tolist() == ["ok", "ok"]
+    finally:
+        shutil.rmtree(rescue.parent, ignore_errors=True)
