@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cosim.errors import BlockConfigError, choices, did_you_mean
+from cosim.errors import BlockConfigError, UnknownParameter, choices, did_you_mean
 from cosim.ports import Parameter, PowerPort, Signal, power_port
 
 #: The largest integer parameter accepted (sizes, counts, seeds).
@@ -226,7 +226,7 @@ class Block:
             if p.name == name:
                 return p
         names = [p.name for p in self.parameters]
-        raise BlockConfigError(
+        raise UnknownParameter(
             f"{self.type_name} has no parameter '{name}'", name,
             did_you_mean(name, names) or f"its parameters: {choices(names)}")
 

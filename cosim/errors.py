@@ -215,6 +215,11 @@ class BlockConfigError(CosimError, ValueError):
         self.path = path
 
 
+
+class UnknownParameter(BlockConfigError):
+    """A block was given a parameter it does not have (a misspelt name): the block can
+    still be built without it, so that the rest of the diagram is checked too."""
+
 class UnknownBlockType(CosimError, LookupError):
     """No block type of that name; carries a suggestion."""
 

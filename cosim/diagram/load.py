@@ -9,6 +9,7 @@ relative to the file that names them, so parts can be swapped in one line.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
@@ -215,12 +216,29 @@ def load_doc(doc: LocatedDoc, source: Path | None = None,
         if stripped is None:
             raise DiagramError(problems)
         more = block_source_problems(stripped) + _time_problems(stripped)
+        planned = _without_block_steps(stripped, more)
         raise DiagramError(problems + more,
-                           None if more else Diagram(stripped, source, overrides))
+                           None if planned is None else Diagram(planned, source, overrides))
     problems = block_source_problems(doc) + _time_problems(doc)
     if problems:
-        raise DiagramError(problems)
+        planned = _without_block_steps(doc, problems)
+        raise DiagramError(problems,
+                           None if planned is None else Diagram(planned, source, overrides))
     return Diagram(doc, source, overrides)
+
+
+def _without_block_steps(doc: LocatedDoc, problems: list[Problem]) -> LocatedDoc | None:
+    """``doc`` without the block ``step:`` keys that ``problems`` name, when those are
+    all the problems: the plan then checks the rest (wiring, parameters) and reports it
+    with them, each block on the base step. None (nothing to plan) otherwise; ``doc``
+    itself when there is no problem."""
+    if not all(len(p.path) == 3 and p.path[0] == "blocks" and p.path[2] == "step"
+               for p in problems):
+        return None
+    data = copy.deepcopy(doc.data)
+    for p in problems:
+        data["blocks"][p.path[1]].pop("step", None)
+    return LocatedDoc(data, dict(doc.locations), doc.file)
 
 
 def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Diagram:

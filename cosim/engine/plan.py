@@ -36,7 +36,7 @@ from cosim.engine.signals import SelectionError, parse_ref, select
 from cosim.engine.wiring import Layout, Wiring, build_layout
 from cosim.errors import (
     CosimError, DiagramError, FmiCallError, FmuBuildError, FmuNotFoundError, Problem,
-    ProblemCollector,
+    ProblemCollector, UnknownParameter,
     EventTimingWarning, RecordingSizeWarning, SwapWarning, choices, did_you_mean,
 )
 from cosim.fmu.block import FmuBlock
@@ -204,13 +204,7 @@ class Plan:
                 fmu_block.reparameterize(spec.parameters)
                 return fmu_block, step
             if spec.fmu is not None:
-                block = FmuBlock(spec.name, spec.fmu, spec.parameters, step, spec.ports,
-                                 spec.fmi_type, spec.substeps, spec.energy.get("stored"),
-                                 spec.energy.get("dissipated"), spec.vectors,
-                                 spec.energy.get("passive_one_port"),
-                                 spec.solver, spec.tolerance,
-                                 supplied_energy=spec.energy.get("supplied"))
-                return block, step
+                return self._build_fmu_block(spec, step, problems), step
             cls = block_type(spec.type)
             if spec.step is None and cls.default_step is not None:
                 step = self._default_step(cls, spec, problems)
@@ -233,6 +227,25 @@ class Plan:
             path = spec.path + ("fmu",) if spec.fmu is not None else spec.path
             problems.add(str(exc), self.diagram.where(path), path, _fmu_hint(exc))
         return None
+
+    def _build_fmu_block(self, spec, step: float, problems: ProblemCollector) -> FmuBlock:
+        """An FMU block of ``spec``; a parameter the FMU does not have is reported and left
+        out, so that the block's connections, bonds and events are checked too (as a
+        native block's are, :meth:`_without_unknown_parameters`)."""
+        parameters = dict(spec.parameters)
+        while True:
+            try:
+                return FmuBlock(spec.name, spec.fmu, parameters, step, spec.ports,
+                                spec.fmi_type, spec.substeps, spec.energy.get("stored"),
+                                spec.energy.get("dissipated"), spec.vectors,
+                                spec.energy.get("passive_one_port"), spec.solver,
+                                spec.tolerance, supplied_energy=spec.energy.get("supplied"))
+            except UnknownParameter as exc:
+                if exc.parameter not in parameters:
+                    raise
+                path = spec.path + ("parameters", exc.parameter)
+                problems.add(str(exc), self.diagram.where(path), path, exc.suggestion)
+                del parameters[exc.parameter]
 
     def renew(self, diagram: Diagram) -> bool:
         """Become the plan of ``diagram``, a diagram of the same structure; for sweeps.

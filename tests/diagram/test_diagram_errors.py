@@ -977,3 +977,26 @@ def test_a_mistake_in_the_shape_still_stops_before_the_plan():
         cosim.loads(text, name="many.yaml")
     assert [p.path for p in err.value.problems] == [("blocks", "g", "colour"),
                                                      ("time", "step")]
+
+
+def test_a_bad_block_step_and_a_misspelt_fmu_parameter_hide_no_other_mistake(msd_path):
+    """Five mistakes in one round: a block step off the grid, a parameter the FMU does
+    not have, and three wiring mistakes, two of them on that FMU's ports."""
+    doc = f"""
+time: {{start: 0, stop: 1, step: 0.001}}
+blocks:
+  plant:
+    fmu: {msd_path}
+    parameters: {{mass: 1.0}}
+  s: {{type: Sine, step: 0.0015}}
+  g: {{type: Gain}}
+connections:
+  - {{from: s.y, to: g.u}}
+  - {{from: plant.nothere, to: g.u2}}
+  - {{from: g.y, to: plant.F_nope}}
+"""
+    with pytest.raises(DiagramError) as err:
+        cosim.loads(doc, name="many.yaml").validate()
+    assert sorted(format_path(p.path) for p in err.value.problems) == [
+        "blocks.plant.parameters.mass", "blocks.s.step", "connections[1].from",
+        "connections[1].to", "connections[2].to"]
