@@ -301,6 +301,10 @@ class FmiCallError(FmuError):
 
 # ============================================================================ running
 
+class RecordingTooLarge(CosimError):
+    """The run's recording cannot be allocated: found before the loop starts."""
+
+
 class NonFiniteError(SimulationError):
     """A NaN or Inf appeared on a signal."""
 

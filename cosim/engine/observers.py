@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cosim.errors import RecordingTooLarge
+
 
 class SplitTake:
     """Copies chosen elements of ``s`` in two phases: outputs, then inputs.
@@ -182,10 +184,18 @@ def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
     recorder of its own over the port signals.
     """
     ny = plan.layout.n_outputs
-    recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every)
-    store = recorder
-    if plan.record_every > 1 and plan.meter_index.size:
-        store = Recorder(plan.meter_index, ny, plan.n_steps, 1)
+    try:
+        recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every)
+        store = recorder
+        if plan.record_every > 1 and plan.meter_index.size:
+            store = Recorder(plan.meter_index, ny, plan.n_steps, 1)
+    except MemoryError:
+        rows = plan.n_steps // plan.record_every + 1
+        raise RecordingTooLarge(
+            f"the recording ({plan.record_index.size} signals x {rows:,} samples, "
+            f"{8 * plan.record_index.size * rows / 2**30:,.1f} GiB) does not fit in this "
+            "machine's memory: record fewer signals, decimate with record: {every: N}, "
+            "or shorten the run") from None
     return recorder, store, PowerMeter(plan.layout.ports, store, plan.base_step)
 
 
