@@ -73,26 +73,23 @@ def _signals_held():
             raise KeyboardInterrupt
 
 
-def _positive_float(text: str) -> float:
-    """An argparse type: a number > 0 (``--timeout``)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{value} is not a positive number of seconds")
-    return value
+def _positive(kind: type, what: str, too_small: str):
+    """An argparse type: a finite ``kind`` (int, float) above 0; ``what`` it must be and
+    ``too_small`` (with ``{}`` for the value) say why not."""
+    def convert(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(too_small.format(value))
+        return value
+    return convert
 
 
-def _positive_int(text: str) -> int:
-    """An argparse type: a whole number >= 1 (``--workers``)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
-    return value
+_positive_int = _positive(int, "a whole number", "{} is not at least 1")  # --workers
+_positive_float = _positive(float, "a number",                           # --timeout
+                            "{} is not a positive number of seconds")
 
 
 def _named_after(diagram: Path) -> Path:

@@ -253,19 +253,24 @@ sweep:
     assert frame["wall_time_s"].max() < 10.0
 
 
-@pytest.mark.slow
-def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
+def signal_after_two_points(monkeypatch, signum: int) -> None:
+    """Send ``signum`` to the main thread once the sweep has the outcomes of two points."""
     real, seen = sweep_run._outcome, []
 
-    def outcome_then_ctrl_c(future, index, deaths=None):   # Ctrl-C once two points are in
+    def outcome_then_signal(future, index, deaths=None):
         row = real(future, index, deaths)
         seen.append(index)
         if len(seen) == 2:
             threading.Timer(0.05, signal.pthread_kill,
-                            (threading.main_thread().ident, signal.SIGINT)).start()
+                            (threading.main_thread().ident, signum)).start()
         return row
 
-    monkeypatch.setattr(sweep_run, "_outcome", outcome_then_ctrl_c)
+    monkeypatch.setattr(sweep_run, "_outcome", outcome_then_signal)
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_the_finished_rows(tmp_path, monkeypatch):
+    signal_after_two_points(monkeypatch, signal.SIGINT)
     # Ctrl-C is Python's KeyboardInterrupt here even when the test runs as a background
     # job of a non-interactive shell (which starts it with SIGINT ignored).
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -389,17 +394,7 @@ def test_sigterm_keeps_the_finished_rows_of_cosim_sweep(tmp_path, monkeypatch):
     """SIGTERM (or SIGHUP) stops a sweep as Ctrl-C does: the rows of the finished points
     are written, the others say interrupted, exit 1."""
     from cosim.cli import main
-    real, seen = sweep_run._outcome, []
-
-    def outcome_then_sigterm(future, index, deaths=None):
-        row = real(future, index, deaths)
-        seen.append(index)
-        if len(seen) == 2:
-            threading.Timer(0.05, signal.pthread_kill,
-                            (threading.main_thread().ident, signal.SIGTERM)).start()
-        return row
-
-    monkeypatch.setattr(sweep_run, "_outcome", outcome_then_sigterm)
+    signal_after_two_points(monkeypatch, signal.SIGTERM)
     out = tmp_path / "sweep"
     code = main(["sweep", str(OSCILLATOR), "--grid", "time.stop=0.5,0.6,300",
                  "--set", "engine=python", "--out", str(out), "--quiet"])
