@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from cosim.errors import RunFolderError
+from cosim.notices import notice
 
 #: The file every run or sweep folder cosim writes carries: what ``--force`` may replace.
 MARKER = ".cosim-run"
@@ -45,6 +46,48 @@ def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
         except FileExistsError:
             continue
     raise RunFolderError(f"no free folder name {root / stem}-N")
+
+
+def remove_stale(parent: Path) -> list[Path]:
+    """Remove what killed runs left in ``parent`` (SIGKILL, a crash, out of memory): each
+    ``.NAME.*.partial`` staging folder and ``.NAME.lock`` whose lock no process holds.
+    Says which; returns them."""
+    removed = []
+    for partial in sorted(parent.glob(".*.partial")):
+        name = partial.name[1:].rsplit(".", 2)[0]
+        lock = parent / f".{name}.lock"
+        if _held(lock):
+            continue
+        shutil.rmtree(partial, ignore_errors=True)
+        removed.append(partial)
+    for lock in sorted(parent.glob(".*.lock")):
+        if not _held(lock, unlink=True):
+            removed.append(lock)
+    if removed:
+        notice("removed what a killed run left unfinished: "
+               + ", ".join(p.name for p in removed))
+    return removed
+
+
+def _held(lock: Path, unlink: bool = False) -> bool:
+    """Whether a process holds the flock of ``lock`` (False when there is no such file);
+    with ``unlink``, a lock nobody holds is removed."""
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return True
+    try:
+        if unlink and os.stat(lock).st_ino == os.fstat(fd).st_ino:
+            lock.unlink()
+    except OSError:
+        pass
+    os.close(fd)
+    return False
 
 
 class RunFolder:
@@ -83,6 +126,7 @@ class RunFolder:
             raise RunFolderError(f"cannot create the folder {parent}: {exc.strerror}") from None
         self._lock = self._acquire_lock()
         try:
+            remove_stale(parent)
             if self.target.is_dir() and any(self.target.iterdir()):
                 self._check_replaceable(force, protect)
             try:
