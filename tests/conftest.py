@@ -17,6 +17,16 @@ from hypothesis.configuration import set_hypothesis_home_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: A diagram whose run lasts minutes on the Python loop (1e8 steps, recorded every
+#: 1000th): for the tests that stop, kill or time out a run while it goes.
+LONG_RUN = """
+time: {start: 0, stop: 100000, step: 0.001}
+engine: python
+record: {every: 1000}
+blocks:
+  src: {type: Sine}
+"""
+
 
 def _numba_cache() -> None:
     """numba's cache of the session, chosen before cosim (and with it numba) is imported.

@@ -13,15 +13,8 @@ import pytest
 
 from cosim.run_folder import RunFolder, remove_stale
 
+from ..conftest import LONG_RUN as LONG
 from ..conftest import ROOT
-
-LONG = """
-time: {start: 0, stop: 100000, step: 0.001}
-engine: python
-record: {every: 1000}
-blocks:
-  src: {type: Sine}
-"""
 
 
 def test_a_dead_runs_partial_and_lock_go_and_a_live_ones_stay(tmp_path):

@@ -13,15 +13,8 @@ import time
 import pandas as pd
 import pytest
 
+from ..conftest import LONG_RUN as LONG
 from ..conftest import ROOT
-
-LONG = """
-time: {start: 0, stop: 100000, step: 0.001}
-engine: python
-record: {every: 1000}
-blocks:
-  src: {type: Sine}
-"""
 
 STUCK = """
 time: {{start: 0, stop: 10, step: 0.01}}
