@@ -27,6 +27,7 @@ from cosim.notices import show_on_stderr
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
 from cosim.report.content import checks_line
+from cosim.journal import remove as remove_journal
 from cosim.result import changed_files
 from cosim.run_folder import RunFolder, default_target
 from cosim.watchdog import watched
@@ -131,10 +132,10 @@ def cmd_run(args) -> int:
     fmt = args.format or ("csv" if args.csv else "parquet")
     try:
         with _signals_stop_the_run(), watched(getattr(args, "timeout", None),
-                                              abandon=folder.abandon):
+                                              abandon=folder.keep_unfinished):
             result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
                                  engine=args.engine, profile=args.profile,
-                                 progress=not args.quiet)
+                                 progress=not args.quiet, stream_to=folder.staging)
         line = (f"{result.status}: {result.steps} steps of {result.base_step:g} s "
                 f"({result.start:g} -> {result.stop:g} s) in {result.wall_time:.3f} s wall, "
                 f"{len(result.columns)} signals, {result.engine_summary}, {result.algorithm}")
@@ -148,6 +149,7 @@ def cmd_run(args) -> int:
                 try:
                     with _signals_held():   # the recording is written whole first
                         result.save(folder.staging, fmt)
+                        remove_journal(folder.staging)
                     if result.record_every == 1 and len(result.times) < 2:
                         print(f"no audit: the run recorded {len(result.times)} sample(s) "
                               "before it stopped", file=sys.stderr)
@@ -184,12 +186,31 @@ def cmd_run(args) -> int:
 
 def _audit_and_report(directory: Path, audit: dict, df, info: dict, report: bool,
                       show: bool = True) -> dict:
-    """Write audit.json (and the reports) and print the summary (if ``show``)."""
+    """Print the summary (if ``show``), then write audit.json (and the reports)."""
+    if show:
+        print(summary_text(audit, info))
     write_audit(directory, audit)
     if report:
         write_reports(directory, audit, df, info)
-    if show:
-        print(summary_text(audit, info))
+    return audit
+
+
+def _audit_again(directory: str, report: bool) -> dict:
+    """``cosim audit`` / ``cosim report``: the audit of a run folder, recomputed, printed
+    and written into it.
+
+    Raises
+    ------
+    RunFilesError
+        If the folder cannot be read, or written (after the summary is printed).
+    """
+    info, df = read_run(directory)
+    audit = audit_run(info, df)
+    try:
+        _audit_and_report(Path(directory), audit, df, info, report=report)
+    except OSError as exc:
+        raise RunFilesError(f"cannot write the audit into {directory} ({exc.strerror}: "
+                            f"{exc.filename}): the summary above is not saved") from None
     return audit
 
 
@@ -210,9 +231,7 @@ def cmd_rerun(args) -> int:
 
 
 def cmd_audit(args) -> int:
-    info, df = read_run(args.directory)
-    audit = audit_run(info, df)
-    _audit_and_report(Path(args.directory), audit, df, info, report=False)
+    audit = _audit_again(args.directory, report=False)
     return 0 if _verdict(audit, args.strict) else 1
 
 
@@ -223,9 +242,7 @@ def _verdict(audit: dict, strict: bool) -> bool:
 
 
 def cmd_report(args) -> int:
-    info, df = read_run(args.directory)
-    audit = audit_run(info, df)
-    _audit_and_report(Path(args.directory), audit, df, info, report=True)
+    _audit_again(args.directory, report=True)
     print(f"wrote {Path(args.directory) / 'report.html'} and report.md")
     return 0
 

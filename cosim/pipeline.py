@@ -24,6 +24,7 @@ from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec, build_spec
 from cosim.engine.engines import choose_loop, run_chosen
 from cosim.engine.plan import Plan
+from cosim.journal import Journal
 from cosim.notebook import diagram_html, result_html
 from cosim.result import Recording
 
@@ -151,11 +152,14 @@ class Simulation(Diagram):
         return Plan(self, **options)
 
     def prepare(self, stop_time: float | None = None, engine: str | None = None,
-                profile: bool = False, **options) -> Prepared:
+                profile: bool = False, stream_to: Path | None = None,
+                **options) -> Prepared:
         """Plan, check the audit section and choose (compile) the loop.
 
         ``engine`` (``auto``, ``compiled``, ``python``) overrides the diagram's
-        ``engine:``; ``profile`` times each block in the compiled loop. The caller
+        ``engine:``; ``profile`` times each block in the compiled loop; with
+        ``stream_to`` (a run's staging folder) the recording streams into that folder
+        as the loop runs, under a provisional run.json (:mod:`cosim.journal`). The caller
         closes what it gets (:meth:`Prepared.close`); :meth:`prepared` does that.
 
         Raises
@@ -167,6 +171,9 @@ class Simulation(Diagram):
         try:
             engine = engine or self.engine
             spec = build_spec(plan)
+            if stream_to is not None:
+                plan.journal = Journal(stream_to, Result(Recording.before_run(plan),
+                                                         spec).run_info())
             return Prepared(plan, spec, choose_loop(plan, engine, profile), engine, profile)
         except BaseException:
             plan.close()
@@ -197,7 +204,8 @@ class Simulation(Diagram):
         profile : bool
             Time each block's calls in the compiled loop (``Result.block_seconds``).
         **options
-            ``algorithm``: see :class:`~cosim.engine.plan.Plan`.
+            ``algorithm``: see :class:`~cosim.engine.plan.Plan`; ``stream_to``: see
+            :meth:`prepare`.
 
         Returns
         -------

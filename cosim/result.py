@@ -11,12 +11,12 @@ complete.
 from __future__ import annotations
 
 import copy
-
 import json
 import platform
 import sys
 from importlib import metadata
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -33,12 +33,17 @@ def _versions() -> dict:
     return out
 
 
+#: The most bytes of column copies a recording keeps (:meth:`Recording.__getitem__`).
+COLUMN_COPIES_BYTES = 64 * 2**20
+
+
 class Recording:
     """The outcome of a run, as the loop recorded it.
 
     Attributes
     ----------
-    status : {"ok", "failed", "interrupted"}
+    status : {"ok", "failed", "interrupted", "incomplete"}
+        ``incomplete``: the run.json of a run that never finished (:mod:`cosim.journal`).
     error : SimulationError or None
         Where and when the run stopped, if it did not finish.
     wall_time : float
@@ -113,6 +118,15 @@ class Recording:
         self.set_engine("python", "", 0.0)
         self.block_seconds = None
 
+    @classmethod
+    def before_run(cls, plan) -> Recording:
+        """What is known of a run before its loop starts: status ``incomplete``, no
+        samples, no port energies (what run.json says of a run that never finished)."""
+        nothing = SimpleNamespace(steps=np.zeros(0, np.int64), rows=0,
+                                  data=np.zeros((0, len(plan.record_columns))))
+        meter = SimpleNamespace(energy=())
+        return cls(plan, nothing, meter, "incomplete", None, 0.0, 0)
+
     def set_engine(self, engine: str, note: str, compile_time: float) -> None:
         """Record which loop produced this result (see :mod:`cosim.engine.engines`)."""
         self.engine, self.engine_note, self.compile_time = engine, note, compile_time
@@ -142,8 +156,11 @@ class Recording:
         """The samples of one recorded column (read-only).
 
         The recording is stored a sample per row, so a column is strided through
-        all of it; each column is copied out contiguously once, on first use (the
-        audit reads some hundred columns many times: 2.4x faster).
+        all of it; each column is copied out contiguously, and kept for the next
+        use while the kept copies stay under :data:`COLUMN_COPIES_BYTES` (the audit
+        reads some hundred columns many times: 2.4x faster on small runs; on a
+        recording of a million rows the copy costs what a second read saves, and
+        keeping them all would double the memory a long run needs).
         """
         copied = self._column_copies.get(column)
         if copied is None:
@@ -153,7 +170,9 @@ class Recording:
                 raise KeyError(column) from None
             copied = np.ascontiguousarray(self.data[:, index])
             copied.flags.writeable = False
-            self._column_copies[column] = copied
+            kept = sum(c.nbytes for c in self._column_copies.values())
+            if kept + copied.nbytes <= COLUMN_COPIES_BYTES:
+                self._column_copies[column] = copied
         return copied
 
     def run_info(self) -> dict:
@@ -218,7 +237,7 @@ class Recording:
         series = directory / f"timeseries.{fmt}"
         with atomic_path(series) as tmp:
             if fmt == "parquet":
-                self.df.to_parquet(tmp, index=False)
+                write_parquet(tmp, self.times, self.data, self.columns, self.units)
             elif fmt == "csv":   # fmpy's convention: time, then one column per signal
                 self.df.to_csv(tmp, index=False, float_format="%.17g")
             else:
@@ -254,6 +273,38 @@ def _resolved(plan) -> dict:
             if p.kind == "path" and p.name in (entry.get("parameters") or {}):
                 entry["parameters"][p.name] = str(block.params[p.name])
     return jsonable(data)
+
+
+#: Rows per Parquet row group: what :func:`write_parquet` copies at a time (100 signals:
+#: 52 MB).
+PARQUET_ROWS = 65536
+
+
+def write_parquet(path: Path, times: np.ndarray, data: np.ndarray, columns: list,
+                  units: dict) -> None:
+    """A time series as Parquet, ``time`` [s] first, a row group at a time.
+
+    The whole-frame writer (``DataFrame.to_parquet``) converts the recording to
+    Arrow at once: a 1 GB recording costs 1 GB more of memory while it is written.
+    Here only :data:`PARQUET_ROWS` rows are copied at a time. The file is what pandas
+    writes (its schema metadata included, with the units as ``attrs``), so
+    ``pandas.read_parquet`` gives the recording's frame with its units.
+    """
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    names = ["time", *columns]
+    empty = pd.DataFrame({name: np.zeros(0) for name in names})
+    schema = pa.Schema.from_pandas(empty, preserve_index=False)
+    attrs = json.dumps({"units": {"time": "s", **units}})
+    schema = schema.with_metadata({**schema.metadata, b"PANDAS_ATTRS": attrs.encode()})
+    with pq.ParquetWriter(path, schema) as writer:
+        for begin in range(0, max(len(times), 1), PARQUET_ROWS):
+            end = begin + PARQUET_ROWS
+            arrays = [pa.array(np.ascontiguousarray(times[begin:end], dtype=float))]
+            arrays += [pa.array(np.ascontiguousarray(data[begin:end, i]))
+                       for i in range(len(columns))]
+            writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
 
 
 def write_mat(path: Path, times: np.ndarray, data: np.ndarray, columns: list,

@@ -16,6 +16,7 @@ parent cannot be written) is made before the run starts.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import shutil
@@ -26,6 +27,8 @@ from pathlib import Path
 from cosim.errors import RunFolderError
 from cosim.notices import notice
 
+#: The most bytes of a diagram's name a default run folder's name takes.
+NAME_BYTES = 180
 #: The file every run or sweep folder cosim writes carries: what ``--force`` may replace.
 MARKER = ".cosim-run"
 
@@ -34,10 +37,23 @@ def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
     """``runs/NAME-YYYYmmdd-HHMMSS`` (``-2``, ``-3``, ... when taken), created empty.
 
     The folder is created exclusively, so two runs started in the same second
-    never share one.
+    never share one. A long diagram name is cut to :data:`NAME_BYTES` (a file name
+    holds 255 bytes, and the staging folder adds to it).
+
+    Raises
+    ------
+    RunFolderError
+        If ``root`` cannot be made (it is a file, the folder is read-only).
     """
-    root.mkdir(parents=True, exist_ok=True)
-    stem = f"{diagram.stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        if root.exists() and not root.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, "it is a file, not a folder")
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunFolderError(f"cannot make the runs folder {root.resolve()}: {exc.strerror}",
+                             "choose where the run goes with --out DIR") from None
+    name = diagram.stem.encode()[:NAME_BYTES].decode(errors="ignore")
+    stem = f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     for n in range(1, 10_000):
         candidate = root / (stem if n == 1 else f"{stem}-{n}")
         try:
@@ -45,18 +61,29 @@ def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
             return candidate
         except FileExistsError:
             continue
+        except OSError as exc:
+            raise RunFolderError(f"cannot make the run folder {candidate}: {exc.strerror}",
+                                 "choose where the run goes with --out DIR") from None
     raise RunFolderError(f"no free folder name {root / stem}-N")
 
 
 def remove_stale(parent: Path) -> list[Path]:
-    """Remove what killed runs left in ``parent`` (SIGKILL, a crash, out of memory): each
+    """Settle what killed runs left in ``parent`` (SIGKILL, a crash, out of memory): each
     ``.NAME.*.partial`` staging folder and ``.NAME.lock`` whose lock no process holds.
-    Says which; returns them."""
-    removed = []
+
+    A staging folder that holds a ``run.json`` (a run that streamed its recording, see
+    :mod:`cosim.journal`) is kept as a visible run folder (:func:`keep_unfinished`);
+    one without is removed, as is a lock nobody holds. Says what it did; returns the
+    paths it removed or kept.
+    """
+    removed, kept = [], []
     for partial in sorted(parent.glob(".*.partial")):
         name = partial.name[1:].rsplit(".", 2)[0]
         lock = parent / f".{name}.lock"
         if _held(lock):
+            continue
+        if (partial / "run.json").is_file():
+            kept.append(keep_unfinished(partial, parent / name))
             continue
         shutil.rmtree(partial, ignore_errors=True)
         removed.append(partial)
@@ -66,7 +93,29 @@ def remove_stale(parent: Path) -> list[Path]:
     if removed:
         notice("removed what a killed run left unfinished: "
                + ", ".join(p.name for p in removed))
-    return removed
+    for folder in kept:
+        notice(f"a run was killed before it finished: what it recorded is in {folder}/ "
+               f"(`cosim audit {folder}` reads it)")
+    return removed + kept
+
+
+def keep_unfinished(staging: Path, target: Path) -> Path:
+    """Move the staging folder of a run that will not finish where a user sees it: into
+    ``target`` when that is an empty folder (made for the run), else beside it as
+    ``NAME.incomplete`` (``-2``, ``-3``, ... when taken). Returns where it went."""
+    candidates = [target] if target.is_dir() and not any(target.iterdir()) else []
+    candidates += [target.with_name(f"{target.name}.incomplete" + (f"-{n}" if n > 1 else ""))
+                   for n in range(1, 1000)]
+    for candidate in candidates:
+        try:
+            os.rename(staging, candidate)  # fails on a folder that holds something
+            return candidate
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            if exc.errno != errno.ENOTEMPTY:
+                raise
+    raise RunFolderError(f"no free folder name {target}.incomplete-N")
 
 
 def _held(lock: Path, unlink: bool = False) -> bool:
@@ -215,6 +264,17 @@ class RunFolder:
                     self.target.rmdir()
                 except OSError:
                     pass
+
+    def keep_unfinished(self) -> Path | None:
+        """What a process that ends now without finishing leaves: the recording streamed
+        so far as a visible run folder (:func:`keep_unfinished`), or nothing when the
+        run had not started recording; the lock is released. Returns the folder."""
+        kept = None
+        if self.staging is not None and (self.staging / "run.json").is_file():
+            kept = keep_unfinished(self.staging, self.target)
+            self.staging = None
+        self.abandon()
+        return kept
 
     def abandon(self) -> None:
         """:meth:`discard` then :meth:`release`: what a process that ends now leaves."""

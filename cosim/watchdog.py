@@ -10,8 +10,9 @@ Ctrl-C, SIGTERM and SIGHUP. :func:`watched` wraps the loop:
 * a watchdog thread learns of every stop signal the moment it arrives (the C-level
   handler writes it to a wakeup pipe, whatever the main thread is doing); if the
   loop has not stopped ``grace_s`` seconds later, it calls ``abandon`` (which
-  removes the unfinished run folder), says on stderr that the loop is stuck and
-  ends the process: exit 124 after a timeout, 128 + the signal otherwise.
+  keeps what the run streamed so far as a run folder marked incomplete), says on
+  stderr that the loop is stuck and where the samples are, and ends the process:
+  exit 124 after a timeout, 128 + the signal otherwise.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGALRM)
 
 @contextmanager
 def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
-            abandon: Callable[[], None] | None = None):
+            abandon: Callable[[], object] | None = None):
     """Run the block inside under a timeout and a watchdog (see the module).
 
     Parameters
@@ -45,8 +46,8 @@ def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
     grace_s : float
         How long the loop has to stop after a stop signal [s].
     abandon : callable, optional
-        Called by the watchdog before it ends the process (clean up what is
-        unfinished); must not block.
+        Called by the watchdog before it ends the process (settle what is unfinished);
+        must not block; may return the folder it kept, which the message names.
     """
     if timeout_s is not None and not timeout_s > 0:
         raise ValueError(f"the timeout must be positive, got {timeout_s}")
@@ -75,7 +76,7 @@ def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
 
 
 def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_s: float,
-           abandon: Callable[[], None] | None) -> None:
+           abandon: Callable[[], object] | None) -> None:
     deadline = time.monotonic() + timeout_s if timeout_s is not None else None
     asked = None          # (signal, when) of the first stop signal
     while not done.is_set():
@@ -97,16 +98,19 @@ def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_
 
 
 def _give_up(stop: signal.Signals, grace_s: float, timeout_s: float | None,
-             abandon: Callable[[], None] | None) -> None:
+             abandon: Callable[[], object] | None) -> None:
     what = f"--timeout {timeout_s:g} s" if stop == signal.SIGALRM else stop.name
+    kept = None
     try:
         if abandon is not None:
-            abandon()
+            kept = abandon()
     finally:
         sys.stderr.write(
             f"error: the loop did not stop within {grace_s:g} s of {what}: a block is stuck "
-            "in a call that never returns (an FMU's step?); ending the process without "
-            "the recording (run it again with --engine python and a shorter --stop-time "
-            "to see where)\n")
+            "in a call that never returns (an FMU's step?); ending the process"
+            + (f"; what was recorded until then is in {kept}/ (`cosim audit {kept}`)"
+               if kept else " without the recording")
+            + " (run it again with --engine python and a shorter --stop-time to see "
+            "where)\n")
         sys.stderr.flush()
         os._exit(124 if stop == signal.SIGALRM else 128 + int(stop))

@@ -128,19 +128,21 @@ def without_energy_annotation(source_fmu, into) -> "Path":
 
 
 class ForeignCall(Block):
-    """Calls ``spin()`` of the shared library ``library`` once its time reaches
-    ``stuck_at`` [s]: a C loop that never returns (an FMU whose step hangs), deaf to
-    signals. Before that its output is the time."""
+    """Calls ``function()`` (``spin`` by default) of the shared library ``library`` once
+    its time reaches ``stuck_at`` [s]: a C loop that never returns (an FMU whose step
+    hangs, deaf to signals), or a function that segfaults. Before that its output is
+    the time."""
 
     type_name = "test.ForeignCall"
     parameters = (Parameter("library", "", kind="any", tunable=False),
+                  Parameter("function", "spin", kind="any", tunable=False),
                   Parameter("stuck_at", 0.5, "s", tunable=False))
     outputs = (Signal("y", 1, "s"),)
 
     def configure(self) -> None:
         import ctypes
-        self.spin = ctypes.CDLL(self.params["library"]).spin if self.params["library"] \
-            else None
+        self.spin = getattr(ctypes.CDLL(self.params["library"]), self.params["function"]) \
+            if self.params["library"] else None
 
     def output(self, t, u, x, p, y):
         y[0] = t

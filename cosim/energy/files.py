@@ -12,11 +12,13 @@ from cosim.energy.audit import audit
 from cosim.energy.spec import AuditSpec
 from cosim.errors import RunFilesError
 from cosim.files import atomic_path, jsonable, sha256_of
+from cosim.journal import read_journal
 from cosim.result import read_mat
 
 
 def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
-    """``run.json`` and the time series of a run directory.
+    """``run.json`` and the time series of a run directory (also of a run that never
+    finished: what its journal holds, see :mod:`cosim.journal`).
 
     Raises
     ------
@@ -32,6 +34,14 @@ def read_run(directory: str | Path) -> tuple[dict, pd.DataFrame]:
                             "(written by cosim run)?") from None
     except json.JSONDecodeError as exc:
         raise RunFilesError(f"{info_path} is not valid JSON: {exc}") from None
+    if "journal" in info and "files" not in info:   # a run that never finished
+        try:
+            frame = read_journal(directory, info)
+        except (OSError, ValueError) as exc:
+            raise RunFilesError(f"cannot read the recording of the unfinished run in "
+                                f"{directory} ({type(exc).__name__}: {exc})") from None
+        info["samples"] = len(frame)
+        return info, frame
     readers = {"timeseries.parquet": pd.read_parquet, "timeseries.csv": pd.read_csv,
                "timeseries.mat": read_mat}
     recorded = info.get("files")  # absent in runs written before cosim recorded hashes

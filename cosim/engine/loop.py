@@ -91,6 +91,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
     checked = 0
     wall0 = _time.perf_counter()
     bar = ProgressBar(plan, wall0) if progress else None
+    recorder.expect(CHECK_EVERY + 1)
     try:
         for current in plan.slots:  # FMUs leave initialization mode here
             current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
@@ -146,6 +147,7 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
             if recorder.rows - checked >= CHECK_EVERY:
                 check_finite(plan, recorder, checked)
                 checked = recorder.rows
+                recorder.expect(checked + CHECK_EVERY + 1)
                 meter.consume(store.rows)
                 if bar is not None:
                     bar.show(t)

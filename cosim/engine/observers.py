@@ -74,13 +74,26 @@ class Recorder:
         Base steps in the run (samples are taken at steps 0..n_steps).
     every : int
         Decimation: keep steps 0, every, 2 every, ...
+    space : (ndarray, ndarray, callable), optional
+        Where the rows and the row count live, and what makes rows ready to be written
+        (:meth:`cosim.journal.Journal.open`: a file mapped into memory); by default in
+        memory.
+
+    Attributes
+    ----------
+    rows : int
+        Complete rows; ``progress[0]`` mirrors it, in the loop's own time.
     """
 
-    def __init__(self, index: np.ndarray, n_outputs: int, n_steps: int, every: int = 1):
+    def __init__(self, index: np.ndarray, n_outputs: int, n_steps: int, every: int = 1,
+                 space: tuple | None = None):
         self.index = np.asarray(index, dtype=np.intp)
         self.every = every
         self.steps = np.arange(0, n_steps + 1, every)
-        self.data = np.empty((self.steps.size, self.index.size))
+        if space is None:
+            space = (np.empty((self.steps.size, self.index.size)), np.zeros(2, np.int64),
+                     lambda begin, end: None)
+        self.data, self.progress, self._prepare = space
         self.rows = 0  # complete rows
         self._take = SplitTake(self.index, n_outputs)
         if every == 1:
@@ -95,6 +108,7 @@ class Recorder:
         if n % self.every == 0:
             self._take.inputs(s, self.data[self.rows])
             self.rows += 1
+            self.progress[0] = self.rows
 
     def _every_step_outputs(self, n: int, s: np.ndarray) -> None:
         self._take.outputs(s, self.data[self.rows])
@@ -102,6 +116,11 @@ class Recorder:
     def _every_step_inputs(self, n: int, s: np.ndarray) -> None:
         self._take.inputs(s, self.data[self.rows])
         self.rows += 1
+        self.progress[0] = self.rows
+
+    def expect(self, rows: int) -> None:
+        """The loop records up to ``rows`` rows before it looks again: have them ready."""
+        self._prepare(self.rows, min(rows, self.steps.size))
 
     def first_non_finite(self, begin: int) -> tuple[int, int] | None:
         """(row, column) of the first NaN/Inf at or after row ``begin``, or None."""
@@ -114,6 +133,7 @@ class Recorder:
 
     def truncate(self, rows: int) -> None:
         self.rows = min(self.rows, rows)
+        self.progress[0] = self.rows
 
 
 class PowerMeter:
@@ -181,16 +201,19 @@ def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
     """The run's recorder, the recorder the meter reads, and the power meter.
 
     The meter needs every base step; when the recording is decimated it gets a
-    recorder of its own over the port signals.
+    recorder of its own over the port signals (in memory). The run's recorder
+    streams into ``plan.journal`` where there is one (:mod:`cosim.journal`).
     """
     ny = plan.layout.n_outputs
+    rows = plan.n_steps // plan.record_every + 1
+    journal = getattr(plan, "journal", None)
+    space = journal.open(rows, plan.record_columns, plan.record_every) if journal else None
     try:
-        recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every)
+        recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every, space)
         store = recorder
         if plan.record_every > 1 and plan.meter_index.size:
             store = Recorder(plan.meter_index, ny, plan.n_steps, 1)
     except MemoryError:
-        rows = plan.n_steps // plan.record_every + 1
         raise RecordingTooLarge(
             f"the recording ({plan.record_index.size} signals x {rows:,} samples, "
             f"{8 * plan.record_index.size * rows / 2**30:,.1f} GiB) does not fit in this "

@@ -123,6 +123,9 @@ class Plan:
                                        "jacobi-plain"))
         self.blocks: list[Block] = []
         self.slots: list[Slot] = []
+        #: Where the recording streams to (a :class:`cosim.journal.Journal`), or None: in
+        #: memory.
+        self.journal = None
         problems = ProblemCollector()
         try:
             self._timing(stop_time, problems)

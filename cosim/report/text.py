@@ -85,7 +85,10 @@ def summary_text(audit: dict, run: dict) -> str:
         lines.append(f"coupling and balance checks failed: {', '.join(warned)}")
     if summary.get("unverified"):
         lines.append(f"unverified (--strict fails on these): {', '.join(summary['unverified'])}")
-    lines.append(f"status: {run.get('status', 'ok')}")
+    status = run.get("status", "ok")
+    recorded = f" ({run['samples']:,} samples recorded)" \
+        if status != "ok" and isinstance(run.get("samples"), int) else ""
+    lines.append(f"status: {status}{recorded}")
     return "\n".join(lines) + "\n"
 
 

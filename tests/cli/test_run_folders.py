@@ -22,6 +22,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+import cosim.result
 from cosim.cli import main
 from cosim.run_folder import RunFolder, default_target
 
@@ -71,6 +72,39 @@ def test_default_folders_started_in_the_same_second_are_distinct(tmp_path):
     assert all(p.is_dir() and not any(p.iterdir()) for p in made)
 
 
+def test_a_default_runs_folder_that_cannot_be_made_is_a_plain_error(tmp_path, capsys,
+                                                                    monkeypatch):
+    (tmp_path / "runs").write_text("")               # a file where the folder would go
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(OSC), "--quiet"]) == 2
+    assert "it is a file, not a folder" in capsys.readouterr().err
+    monkeypatch.chdir("/sys")                        # read-only, even to root
+    assert main(["run", str(OSC), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot make the runs folder /sys/runs" in err and "internal error" not in err
+
+
+def test_a_long_diagram_name_gives_a_default_folder_that_fits(tmp_path):
+    made = default_target(Path("a" * 250 + ".yaml"), tmp_path / "runs")
+    assert made.is_dir() and len(made.name.encode()) < 200
+    staging = RunFolder(made, reserved=True)       # its staging folder fits too
+    staging.abandon()
+
+
+def test_audit_of_a_folder_it_cannot_write_prints_the_summary_then_says_so(tmp_path,
+                                                                           capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(OSC), "--out", str(out), "--quiet", "--no-report"]) == 0
+    (out / "audit.json").unlink()
+    (out / "audit.json").mkdir()                     # cannot be replaced by a file
+    capsys.readouterr()
+    assert main(["audit", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "checks: 3 passed" in captured.out
+    assert "cannot write the audit into" in captured.err
+    assert "the summary above is not saved" in captured.err
+
+
 def test_an_unwritable_target_is_found_before_the_run(tmp_path, capsys):
     # sysfs refuses new folders even to root, as a read-only disk would
     assert main(["run", str(OSC), "--out", "/sys/cosim-test/run", "--quiet"]) == 2
@@ -82,16 +116,16 @@ def test_an_unwritable_target_is_found_before_the_run(tmp_path, capsys):
 def test_a_full_disk_at_the_write_keeps_the_recording_elsewhere(tmp_path, capsys,
                                                                 monkeypatch):
     out = tmp_path / "run"
-    real = pd.DataFrame.to_parquet
+    real = cosim.result.write_parquet
     calls = []
 
-    def full_once(self, path, *args, **kwargs):
+    def full_once(path, *args, **kwargs):
         calls.append(path)
         if len(calls) == 1:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
-        return real(self, path, *args, **kwargs)
+        return real(path, *args, **kwargs)
 
-    monkeypatch.setattr(pd.DataFrame, "to_parquet", full_once)
+    monkeypatch.setattr(cosim.result, "write_parquet", full_once)
     assert main(["run", str(OSC), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err

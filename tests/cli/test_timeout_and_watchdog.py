@@ -10,8 +10,11 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
+
+from cosim.energy.files import read_run
 
 from ..conftest import LONG_RUN as LONG
 from ..conftest import ROOT
@@ -45,7 +48,7 @@ def test_timeout_stops_the_loop_and_keeps_what_was_recorded(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_a_loop_stuck_in_a_foreign_call_is_ended_with_a_message_and_no_litter(tmp_path):
+def test_a_loop_stuck_in_a_foreign_call_is_ended_keeping_what_it_recorded(tmp_path):
     source = tmp_path / "spin.c"
     source.write_text("void spin(void) { for (;;) { __asm__ volatile(\"\"); } }\n")
     library = tmp_path / "libspin.so"
@@ -64,8 +67,13 @@ def test_a_loop_stuck_in_a_foreign_call_is_ended_with_a_message_and_no_litter(tm
     _, stderr = child.communicate(timeout=120)    # it ends: the watchdog's 10 s grace
     assert child.returncode == 128 + signal.SIGTERM
     assert "did not stop within 10 s of SIGTERM: a block is stuck" in stderr
+    kept = tmp_path / "run.incomplete"
+    assert f"what was recorded until then is in {kept}/" in stderr
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")]  # no lock, staging
+    info, frame = read_run(kept)      # the block outputs its time: 0 .. 0.48 s, exact
+    assert info["status"] == "incomplete" and len(frame) == 49
+    assert np.array_equal(frame["call.y"].to_numpy(), np.arange(49) * 0.01)
     # --timeout alone ends it the same way, with the timeout's exit status
     done = cosim("run", str(diagram), "--out", str(tmp_path / "run2"), "--no-report",
                  "--timeout", "5")

@@ -113,10 +113,12 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_was_recorded(tmp_path):
 def test_a_crash_while_writing_leaves_no_file_that_looks_complete(tmp_path, monkeypatch):
     r = cosim.loads(INTERRUPTED.replace("t0: 0.5", "t0: 10.0")).run()
 
+    import pyarrow.parquet as pq
+
     def crash(self, *args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(pd.DataFrame, "to_parquet", crash)
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", crash)   # after the file is opened
     with pytest.raises(OSError):
         r.save(tmp_path / "out")
     assert list((tmp_path / "out").iterdir()) == []

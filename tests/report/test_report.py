@@ -77,7 +77,7 @@ def test_an_incomplete_run_says_so_in_both_reports(tmp_path_factory, tmp_path):
     assert f"> **RUN INCOMPLETE: {first}**" in md and run["error"].rstrip() in md
     text = summary_text(audit, run).splitlines()
     assert text[1] == f"RUN INCOMPLETE: failed: {first}"
-    assert text[-1] == "status: failed"
+    assert text[-1] == f"status: failed ({len(result.df):,} samples recorded)"
 
 
 def test_a_block_types_report_adds_its_sections_and_panels(oscillator, tmp_path, monkeypatch):

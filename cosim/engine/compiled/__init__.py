@@ -55,7 +55,7 @@ class CompiledLoop:
             else [self.recorder, self.store]
         loop = generate(plan, self.recorders, profile)
         self.profile = loop.args.get("prof")
-        self.rows = np.zeros(2, dtype=np.int64)
+        self.rows = self.recorder.progress  # int64[2]: the row counts, as the loop records
         self.cursor = np.zeros(6, dtype=np.int64)
         self.grid = np.array([plan.start, plan.base_step])
         self.extra = [loop.args[name] for name in loop.arg_names[10:]]
@@ -128,6 +128,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
     current = None
     wall0 = _time.perf_counter()
     bar = ProgressBar(plan, wall0) if progress else None
+    recorder.expect(CHECK_EVERY + 1)
     try:
         for current in plan.slots:  # FMUs leave initialization mode here
             current.block.initialize(plan.start, plan.stop, current.u, current.x, current.p)
@@ -153,6 +154,7 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
                 if cursor[5]:  # else the search would find nothing
                     check_finite(plan, recorder, checked)
                 checked = recorder.rows
+                recorder.expect(checked + CHECK_EVERY + 1)
                 meter.consume(store.rows)
                 if bar is not None:
                     bar.show(time_at(n - 1))
