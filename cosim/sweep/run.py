@@ -31,7 +31,7 @@ from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.headline import VERDICTS
 from cosim.sweep.points import Point, make_points
 from cosim.sweep.report import sweep_html
-from cosim.sweep.worker import abort_running, run_point
+from cosim.sweep.worker import STUCK_S, STUCK_TOPIC, abort_running, run_point
 
 #: Status of a point that had not finished when the sweep was interrupted.
 INTERRUPTED = "interrupted"
@@ -371,6 +371,15 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
     return outcomes, False
 
 
+def _stuck_tasks(client) -> set:
+    """The tasks whose worker process ended itself, stuck past the timeout
+    (:func:`cosim.sweep.worker._end_stuck_process`)."""
+    try:
+        return {msg for _when, msg in client.get_events(STUCK_TOPIC)}
+    except Exception:  # noqa: BLE001 - the scheduler gone: no such knowledge
+        return set()
+
+
 def _deaths_of(key: str, dask_scheduler=None) -> int:
     """On the scheduler: how many workers died while running task ``key``."""
     task = dask_scheduler.tasks.get(key)
@@ -434,6 +443,11 @@ def _outcome(future, index: int, deaths: _WorkerDeaths | None = None) -> dict:
     except BaseException as exc:  # noqa: BLE001 - a worker died (KilledWorker), a key lost
         if type(exc).__name__ == "KilledWorker":
             tries = getattr(exc, "allowed_failures", 0) + 1
+            runs = f"the point ran on {tries} worker{'s' if tries > 1 else ''}"
+            if future.key in _stuck_tasks(future.client):
+                return {"index": index, "status": "timeout: a block's call never returned "
+                        f"({runs}; each was ended {STUCK_S:g} s past the timeout)",
+                        "wall_time_s": math.nan, "tries": tries}
             seen = sorted(set(deaths.signals)) if deaths is not None else []
             how = f": {', '.join(seen)}" if seen else ""
             return {"index": index, "status": f"worker died{how} (the point ran on {tries} "

@@ -31,10 +31,12 @@ the end of the chunk it is in (typically milliseconds; longer with slow FMUs or
 ``record.every`` > 1). The plan is then closed (FMU instances freed) and the worker takes
 the next point. The exception is re-sent every :data:`RESEND_S` seconds until
 seen (a bare ``except:`` somewhere could swallow one) and withdrawn when the
-run ends in time. Limitation: a single FMU call that never returns (an FMU
-stuck in C) cannot be interrupted this way: that worker stays busy (with the
-embedded cluster, closing it at the end kills the process; an external worker
-must be restarted).
+run ends in time. A single FMU call that never returns (an FMU stuck in C)
+cannot be interrupted this way: :data:`STUCK_S` seconds after the timeout (or
+the abort) the watcher ends the worker process (exit :data:`STUCK_EXIT`, after telling the
+scheduler which task it was), its nanny starts a new one, and the point's row
+says ``timeout`` (a point is tried on a second worker after a death, as after
+any other).
 """
 
 from __future__ import annotations
@@ -54,6 +56,14 @@ from cosim.sweep.headline import headline
 
 #: Seconds between two attempts to interrupt a run past its deadline.
 RESEND_S = 1.0
+#: Seconds a run may go on after it was asked to stop (its timeout, Ctrl-C of the client),
+#: the interruption sent and not seen, before its worker process is ended: a block stuck
+#: in a call that never returns (an FMU in C).
+STUCK_S = 10.0
+#: The exit status of a worker process ended so (that of ``cosim run --timeout``).
+STUCK_EXIT = 124
+#: The Dask event topic that names the task of a worker process ended so.
+STUCK_TOPIC = "cosim-stuck"
 
 
 class _Dropped(Exception):
@@ -158,10 +168,12 @@ class _Guard:
 
     def __init__(self, seconds: float | None, sweep: str | None = None):
         self.thread = threading.get_ident()
+        self.task = _current_task()
         self.sweep = sweep
         self.cond = threading.Condition()
         self.done = False
         self.reason = None
+        self.since = None     # when the reason was chosen [monotonic s]
         self.sent = False
         self.deadline = None if seconds is None else time.monotonic() + float(seconds)
         threading.Thread(target=self._watch, daemon=True, name="cosim-sweep-guard").start()
@@ -176,10 +188,12 @@ class _Guard:
                 if self.reason is None:
                     left = None if self.deadline is None else self.deadline - time.monotonic()
                     if left is not None and left <= 0:
-                        self.reason = RunTimeout
+                        self.reason, self.since = RunTimeout, time.monotonic()
                     else:
                         self.cond.wait(left)
                 else:
+                    if self.sent and time.monotonic() >= self.since + STUCK_S:
+                        _end_stuck_process(self.task)
                     self._send(self.reason)
                     self.sent = True
                     self.cond.wait(RESEND_S)
@@ -188,7 +202,7 @@ class _Guard:
         """Interrupt the run now (RunAborted) unless it is over."""
         with self.cond:
             if self.reason is None and not self.done:
-                self.reason = RunAborted
+                self.reason, self.since = RunAborted, time.monotonic()
             self.cond.notify_all()
 
     def stop(self) -> None:
@@ -199,6 +213,34 @@ class _Guard:
                 self._send(None)
             self.cond.notify_all()
         _ACTIVE.pop(self.thread, None)
+
+
+def _current_task() -> tuple | None:
+    """``(worker, key)`` of the Dask task this thread runs, or None outside a worker
+    (a Dask worker is known only in its task's thread)."""
+    try:
+        from distributed import get_worker
+        worker = get_worker()
+        return worker, worker.get_current_task()
+    except (ImportError, ValueError):
+        return None
+
+
+def _end_stuck_process(task: tuple | None) -> None:
+    """End this worker process: its run is stuck in a call no exception reaches.
+
+    The scheduler learns which task it was (a :data:`STUCK_TOPIC` event, sent before
+    the end), the embedded cluster's nanny starts a new worker process, and the
+    client makes the point's row say ``timeout`` (:func:`cosim.sweep.run.run_tasks`).
+    """
+    key = task[1] if task else "this point"
+    os.write(2, f"cosim sweep worker {os.getpid()}: the run of {key} is stuck in a call "
+                f"that never returns, {STUCK_S:g} s after it was asked to stop; ending this "
+                "worker process\n".encode())
+    if task is not None:
+        task[0].log_event(STUCK_TOPIC, key)
+        time.sleep(1.0)              # the event goes out with the worker's next batch
+    os._exit(STUCK_EXIT)
 
 
 #: thread ident -> the guard of the run in that thread (stopped when run_point returns).
