@@ -32,15 +32,22 @@ from cosim.diagram.time_grid import grid_problem
 from cosim.errors import DiagramError, Location, Problem
 from cosim.files import not_a_regular_file, read_bounded
 
-#: The longest run, in base steps, that a diagram may ask for.
-
 #: Lists an including file adds to rather than replaces.
 LISTS_THAT_ADD_UP = (("connections",), ("bonds",), ("events",))
 
 
-def resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
+#: The most included files one diagram may read, counting a file each time it is read (a
+#: diamond of includes, each level including the next twice, reads 2^levels files).
+MAX_INCLUDES = 1000
+
+
+def resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...],
+                     count: list | None = None) -> LocatedDoc:
+    """``doc`` with its ``include:`` files merged in (the including file wins), each
+    resolved likewise; ``count`` holds the number of files read so far."""
     if not isinstance(doc.data, dict) or "include" not in doc.data:
         return doc
+    count = [0] if count is None else count
     items = doc.data["include"]
     items = [items] if isinstance(items, str) else items
     if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
@@ -49,7 +56,21 @@ def resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
     base = None
     for i, item in enumerate(items):
         where = ("include",) if isinstance(doc.data["include"], str) else ("include", i)
-        included = _load_file(relative_to_source(doc, where, item), chain, doc.where(where), where)
+        count[0] += 1
+        if count[0] > MAX_INCLUDES:
+            raise DiagramError(Problem(
+                f"the diagram reads more than {MAX_INCLUDES} included files (a file that "
+                "several others include is read once for each, and nested twice-included "
+                "files multiply)", doc.where(where), where,
+                "include each part once, from the top file"))
+        included = _load_file(relative_to_source(doc, where, item), chain, doc.where(where),
+                              where, count)
+        if not isinstance(included.data, dict) or not included.data:
+            what = "is empty" if included.data in (None, {}) else \
+                f"holds a {type(included.data).__name__}, not a mapping of diagram keys"
+            raise DiagramError(Problem(f"the included file {included.file} {what}",
+                                       doc.where(where), where,
+                                       "include a diagram file (time:, blocks:, ...)"))
         base = included if base is None else merge(base, included, append=LISTS_THAT_ADD_UP)
     top = LocatedDoc({k: v for k, v in doc.data.items() if k != "include"},
                      {p: loc for p, loc in doc.locations.items() if p[:1] != ("include",)},
@@ -58,7 +79,7 @@ def resolve_includes(doc: LocatedDoc, chain: tuple[Path, ...]) -> LocatedDoc:
 
 
 def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = None,
-               yaml_path: tuple = ()) -> LocatedDoc:
+               yaml_path: tuple = (), count: list | None = None) -> LocatedDoc:
     if path in chain:
         cycle = " -> ".join(str(p) for p in chain + (path,))
         raise DiagramError(Problem(f"include cycle: {cycle}", named_at, yaml_path,
@@ -69,7 +90,7 @@ def _load_file(path: Path, chain: tuple[Path, ...], named_at: Location | None = 
     if why := not_a_regular_file(path):
         raise DiagramError(Problem(f"cannot read {path}: {why}", named_at or Location(str(path)),
                                    yaml_path))
-    return resolve_includes(_read(path), chain + (path,))
+    return resolve_includes(_read(path), chain + (path,), count)
 
 
 def _read(path: Path) -> LocatedDoc:
@@ -199,6 +220,13 @@ def load_doc(doc: LocatedDoc, source: Path | None = None,
     """
     chain = (source,) if source else ()
     overrides = dict(overrides or {})
+    for key in overrides:
+        if key == "include" or key.startswith("include."):
+            raise DiagramError(Problem(
+                f"override {key}: an override cannot include a file (includes are read "
+                "before overrides apply)", None, ("include",),
+                "write the include: into a diagram file that includes this one, or swap a "
+                "part with --set blocks.NAME.use=FILE"))
     doc = resolve_includes(doc, chain)
     # An override of a block's `use:` swaps the part before parts are read.
     swaps = {k: v for k, v in overrides.items() if _is_swap(k)}

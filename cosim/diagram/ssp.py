@@ -101,6 +101,17 @@ class _Reader:
     def put(self, path: tuple, node: _Node) -> None:
         self.locations[path] = self.at(node)
 
+    def unique(self, name: str, node: _Node, what: str) -> bool:
+        """Whether ``name`` names no block yet; a located problem if it does (one of
+        two same-named components would be dropped)."""
+        first = self.locations.get(("blocks", name))
+        if first is None:
+            return True
+        self.problems.append(Problem(f"a second {what} named '{name}' (the first is at "
+                                     f"line {first.line})", self.at(node), ("blocks", name),
+                                     f"give each {what} its own name"))
+        return False
+
     def refuse(self, node: _Node, what: str, hint: str | None = None) -> None:
         self.problems.append(Problem(f"{what} (ssd:{node.tag}): cosim does not support it",
                                      self.at(node), (), hint))
@@ -149,6 +160,8 @@ class _Reader:
             return
         if kind != "application/x-fmu-sharedlibrary" or not source.endswith(".fmu"):
             self.refuse(node, f"component '{name}' of type {kind}", "components must be FMUs")
+            return
+        if not self.unique(name, node, "component"):
             return
         path = ("blocks", name)
         self.put(path, node)
@@ -374,6 +387,8 @@ def _simulator(reader: _Reader, path: Path, node: _Node) -> None:
     if not name or not source.endswith(".fmu"):
         reader.problems.append(Problem("a simulator needs a name and a .fmu source",
                                        reader.at(node)))
+        return
+    if not reader.unique(name, node, "simulator"):
         return
     fmu = (path.parent / source).resolve()
     block: dict = {"fmu": str(fmu)}

@@ -160,6 +160,49 @@ def test_an_include_cycle_is_a_diagram_error_naming_the_cycle(tmp_path):
     assert p.path == ("include",)
 
 
+@pytest.mark.parametrize("content, what", [("- a\n- b\n", "holds a list"),
+                                           ("just text\n", "holds a str"),
+                                           ("", "is empty")])
+def test_an_included_file_that_is_no_diagram_is_located_at_its_include(tmp_path, content,
+                                                                        what):
+    write(tmp_path, "part.yaml", content)
+    a = write(tmp_path, "a.yaml", """
+        time: {start: 0.0, stop: 1.0, step: 0.1}
+        include: part.yaml
+        blocks: {s: {type: Sine}}
+        """)
+    with pytest.raises(cosim.DiagramError, match="the included file .*part.yaml " + what) \
+            as exc:
+        cosim.load(a)
+    p = one_problem(exc)
+    assert p.location.file == str(a) and p.location.line == line_of(a, "include:")
+
+
+def test_a_diamond_of_includes_is_refused_before_it_multiplies(tmp_path):
+    """25 levels, each including the next twice: 2^25 reads, refused after 1000."""
+    for level in range(25):
+        write(tmp_path, f"l{level}.yaml", f"include: [l{level + 1}.yaml, l{level + 1}.yaml]\n")
+    write(tmp_path, "l25.yaml", "connections: []\n")
+    top = write(tmp_path, "top.yaml", """
+        include: l0.yaml
+        time: {start: 0.0, stop: 1.0, step: 0.1}
+        blocks: {s: {type: Sine}}
+        """)
+    with pytest.raises(cosim.DiagramError, match="reads more than 1000 included files"):
+        cosim.load(top)
+
+
+def test_an_override_of_include_is_refused_not_ignored(tmp_path):
+    a = write(tmp_path, "a.yaml", """
+        time: {start: 0.0, stop: 1.0, step: 0.1}
+        blocks: {s: {type: Sine}}
+        """)
+    for key in ("include", "include.0"):
+        with pytest.raises(cosim.DiagramError, match=f"override {key}: an override cannot "
+                                                     "include a file"):
+            cosim.load(a, {key: "missing.yaml"})
+
+
 def test_a_file_including_itself_is_a_cycle(tmp_path):
     a = write(tmp_path, "a.yaml", """
         include: [a.yaml]

@@ -203,3 +203,26 @@ blocks:
     assert problem.path == ("blocks", "plant", "fmu") and "not a plain file name" in str(problem)
     assert not (tmp_path / "X.fmu").exists() and not (tmp_path / "a" / "X.fmu").exists()
     assert not list(tmp_path.rglob("X*"))
+
+
+def test_two_components_or_simulators_of_one_name_are_an_error_not_a_drop(tmp_path):
+    path = write_ssp(tmp_path, """    <ssd:Elements>
+      <ssd:Component name="A" source="resources/msd.fmu"/>
+      <ssd:Component name="A" source="resources/msd.fmu"/>
+    </ssd:Elements>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+""")
+    with pytest.raises(DiagramError, match=r"SystemStructure.ssd:9:.*a second component "
+                                           r"named 'A' \(the first is at line 8\)"):
+        cosim.load(path, {"time.step": 0.001, "time.stop": 0.1})
+    from cosim.export.osp import export_osp
+    (tmp_path / "arm.yaml").write_text(arm_wall(0.4))
+    export_osp(cosim.load(tmp_path / "arm.yaml"), tmp_path / "osp")
+    structure = tmp_path / "osp" / "OspSystemStructure.xml"
+    text = structure.read_text()
+    first = text.index("<Simulator ")
+    simulator = text[first:text.index("</Simulator>", first) + len("</Simulator>")]
+    structure.write_text(text.replace(simulator, simulator + "\n" + simulator, 1))
+    with pytest.raises(DiagramError, match="a second simulator named"):
+        cosim.load(structure, {"time.stop": 0.4})
