@@ -205,6 +205,20 @@ class Block:
         The default writes the new value into the parameter vector ``p``; blocks
         with derived data re-derive it here.
         """
+        new = self.event_value(name, value)
+        self.params[name] = new
+        p[self.parameter_slice(name)] = np.atleast_1d(np.asarray(new, dtype=float)).ravel()
+
+    def event_value(self, name: str, value: Any) -> Any:
+        """``value`` as a timed event would set parameter ``name`` to it (the plan checks
+        every event with it before the run).
+
+        Raises
+        ------
+        BlockConfigError
+            If the parameter cannot change during a run, or ``value`` is not a value
+            of its kind and size.
+        """
         spec = self._parameter_spec(name)
         if not spec.tunable:
             raise BlockConfigError(f"parameter '{name}' of {self.type_name} cannot change "
@@ -214,8 +228,7 @@ class Block:
         if np.size(new) != current.size:
             raise BlockConfigError(f"parameter '{name}' has {current.size} element(s), "
                                    f"the event gives {np.size(new)}", name)
-        self.params[name] = new
-        p[self.parameter_slice(name)] = np.atleast_1d(np.asarray(new, dtype=float)).ravel()
+        return new
 
     def close(self) -> None:
         """Release resources (FMU instances, files)."""

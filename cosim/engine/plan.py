@@ -446,6 +446,12 @@ class Plan:
                     problems.add(f"parameter '{spec.parameter}' of '{spec.block}' cannot "
                                  "change during a run", where, spec.path + ("parameter",))
                     continue
+                try:
+                    block.event_value(spec.parameter, spec.value)
+                except BlockConfigError as exc:
+                    problems.add(f"event value: {exc}", self.diagram.where(
+                        spec.path + ("value",)) or where, spec.path + ("value",))
+                    continue
                 if not late:
                     self.events.append(Event(step, spec.at, b, spec.parameter, None,
                                              spec.value, f"{spec.block}.{spec.parameter}",

@@ -952,6 +952,7 @@ connections:
 events:
   - {at: 0.5, block: src, parameter: nothere, value: 1.0}
   - {at: 0.5, block: g, parameter: kk, value: 1.0}
+  - {at: 0.6, block: g, parameter: k, value: fast}
 """
 
 
@@ -964,9 +965,10 @@ def test_every_mistake_at_once_across_the_stages():
     assert [path for path, _ in found] == [
         ("blocks", "g", "colour"), ("blocks", "src", "parameters", "valu"),
         ("connections", 1), ("blocks", "h"), ("events", 0, "parameter"),
-        ("events", 1, "parameter")]
+        ("events", 1, "parameter"), ("events", 2, "value")]
     assert "g.u is driven twice" in found[2][1]
     assert "no parameter 'nothere'" in found[4][1]
+    assert "parameter 'k' must be a number, got 'fast'" in found[6][1]   # not at run time
     assert all(str(p.location).startswith("many.yaml:") for p in err.value.problems)
 
 
