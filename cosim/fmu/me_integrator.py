@@ -68,8 +68,8 @@ EXTRA_CODES = ("fmi2NewDiscreteStates (terminateSimulation)",
                "the adaptive step's error estimate is not finite (NaN or Inf derivatives)",
                "chattering: more than 1000 events within one step (events accumulate, as in "
                "a Zeno model such as a ball whose bounces shrink to nothing)",
-               "fmi2NewDiscreteStates asked for another iteration 1000 times (the event "
-               "iteration does not converge)")
+               "the event iteration does not converge (fmi2NewDiscreteStates asked for "
+               "another iteration 1000 times)")
 #: What failed, by the code the integrator returns.
 FAILURES = tuple(name for name, _ in FUNCTIONS) + EXTRA_CODES
 

@@ -9,6 +9,8 @@ leaves it resting. Between bounces the height is a parabola.
 from __future__ import annotations
 
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,13 +56,13 @@ def height(t: np.ndarray) -> np.ndarray:
 
 
 def ball(extra: str = "substeps: 1", step: float = 0.01, stop: float = 3.0,
-         engine: str = "auto", parameters: str = "{}"):
+         engine: str = "auto", parameters: str = "{}", fmu: Path = BALL):
     return cosim.loads(f"""
 time: {{start: 0, stop: {stop}, step: {step}}}
 engine: {engine}
 blocks:
   ball:
-    fmu: {BALL}
+    fmu: {fmu}
     fmi_type: ModelExchange
     parameters: {parameters}
     {extra}
@@ -203,3 +205,28 @@ def test_a_zeno_ball_stops_at_its_accumulation_time_with_a_located_message(engin
     assert "chattering: more than 1000 events within one step" in str(r.error)
     assert r.error.block == "ball" and abs(r.error.time - t_zeno) <= 0.01
     assert r.times[-1] == pytest.approx(r.error.time - 0.01)   # what came before is kept
+
+
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_an_event_iteration_that_never_converges_stops_with_a_located_message(engine,
+                                                                              tmp_path):
+    """The ball, changed to ask for another event iteration at every bounce
+    (COSIM_ITERATE: fmi2NewDiscreteStates says newDiscreteStatesNeeded forever): the
+    integrator stops after 1000 iterations at the first impact, sqrt(2 h0 / g)."""
+    source = tmp_path / "ball"
+    shutil.copytree(BALL, source)
+    model = source / "sources" / "bouncing_ball_model.c"
+    text = model.read_text()
+    head = "static int event(cosim_vars *v, int *states_changed)\n{\n"
+    assert text.count(head) == 1
+    model.write_text(text.replace(head, head + "    if (v->r[R_TIME] > 0.0) {\n"
+                                               "        *states_changed = COSIM_ITERATE;\n"
+                                               "        return 0;\n    }\n"))
+    r = ball(stop=1.0, engine=engine, fmu=source)
+    assert r.status == "failed"
+    assert "the event iteration does not converge (fmi2NewDiscreteStates asked for another " \
+        "iteration 1000 times)" in str(r.error)
+    assert "returned Error" not in str(r.error)      # no FMI call failed
+    impact = math.sqrt(2 * H0 / G)
+    assert r.error.block == "ball" and abs(r.error.time - impact) <= 0.01
+    assert r.times[-1] < impact                      # what came before is kept

@@ -56,7 +56,11 @@
  *                     fmi2NewDiscreteStates, at the event instant the
  *                     importer located: update discrete variables and re-init
  *                     states (a bounce: v = -e v), and set *states_changed = 1
- *                     when a continuous state was changed.
+ *                     when a continuous state was changed; COSIM_ITERATE (2)
+ *                     when the discrete state needs another event iteration
+ *                     (a cascade of discrete updates: fmi2NewDiscreteStates
+ *                     then says newDiscreteStatesNeeded, and the importer
+ *                     calls it again).
  *   next_event_time(v)  optional.  The time of the model's next time event
  *                     [s], or a negative number when none is pending; read by
  *                     fmi2NewDiscreteStates (nextEventTime), so the importer
@@ -82,6 +86,9 @@
 
 #include <stddef.h>
 #include <stdint.h>
+
+/* What event() sets *states_changed to when another event iteration is needed. */
+#define COSIM_ITERATE 2
 
 /* The model's view of one instance: value arrays indexed as described above. */
 typedef struct cosim_vars {

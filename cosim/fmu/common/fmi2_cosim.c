@@ -250,7 +250,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
         }
         INST->dirty = 1;
     }
-    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->newDiscreteStatesNeeded = changed == COSIM_ITERATE ? fmi2True : fmi2False;
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
     eventInfo->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
