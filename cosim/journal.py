@@ -15,8 +15,9 @@ incomplete`` and a ``journal`` entry saying how to read the rows
 (:func:`read_journal`); the finished run writes its series and final run.json
 over them and removes the journal (:meth:`Journal.remove`). The space is
 reserved with ``posix_fallocate`` first: a full disk is known before the run and
-never kills it with SIGBUS halfway (the recording then stays in memory, with a
-notice).
+never kills it with SIGBUS halfway; a recording that would not leave room for the
+time series written after it is not streamed either (it then stays in memory, with
+a notice, as it always did).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from __future__ import annotations
 import json
 import mmap
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +36,9 @@ from cosim.notices import notice
 #: The mapped sample rows and the mapped row count, in the run folder.
 DATA = "recording.f64"
 ROWS = "recording.rows"
+#: What the disk keeps free: a recording streams only where twice its size (the journal,
+#: then the time series written from it) leaves this much [bytes].
+DISK_RESERVE = 2**30
 #: madvise(2)'s "populate (prefault) page tables writable" (Linux 5.14).
 MADV_POPULATE_WRITE = getattr(mmap, "MADV_POPULATE_WRITE", 23)
 #: What ``run.json`` says while the run is not finished.
@@ -71,6 +76,14 @@ class Journal:
             memory).
         """
         size = rows * len(columns) * 8
+        free = shutil.disk_usage(self.folder).free
+        if 2 * size > free - DISK_RESERVE:
+            notice(f"the recording ({size / 2**20:,.0f} MiB) does not stream to "
+                   f"{self.folder}: with the time series written after it, it would leave "
+                   f"less than {DISK_RESERVE / 2**30:g} GiB of the disk's "
+                   f"{free / 2**30:,.1f} GiB free; it is held in memory, and a run that is "
+                   "killed loses it")
+            return None
         try:
             data = self._mapped(DATA, size, np.float64, (rows, len(columns)))
             progress = self._mapped(ROWS, 16, np.int64, (2,))

@@ -118,6 +118,21 @@ def test_no_room_for_the_recording_on_disk_keeps_it_in_memory(tmp_path, monkeypa
     assert list(staging.iterdir()) == []       # nothing half-written
 
 
+def test_a_recording_that_would_crowd_the_disk_is_not_streamed(tmp_path, monkeypatch,
+                                                                caplog):
+    """Twice the recording (journal, then the series) must leave DISK_RESERVE free."""
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: real(path)._replace(
+        free=cosim.journal.DISK_RESERVE + 1000))
+    caplog.set_level(logging.INFO, logger="cosim")
+    staging = tmp_path / "staging"
+    staging.mkdir()
+    result = cosim.load(MSD).run(stop_time=1.0, stream_to=staging)
+    assert result.ok and len(result.times) == 1001
+    assert "does not stream to" in caplog.text and "held in memory" in caplog.text
+    assert list(staging.iterdir()) == []
+
+
 @pytest.mark.slow
 def test_after_sigkill_the_next_run_shows_the_killed_runs_samples(tmp_path):
     diagram = tmp_path / "long.yaml"
