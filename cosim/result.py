@@ -328,10 +328,14 @@ def read_mat(path):
     """The time series of a :func:`write_mat` file, as the recording's frame."""
     import pandas as pd
     from scipy.io import loadmat
-    content = loadmat(path)
-    names = [str(n[0]) if np.ndim(n) else str(n) for n in content["names"].ravel()]
-    frame = pd.DataFrame(content["data"], columns=names)
-    frame.insert(0, "time", content["time"].ravel())
+    from scipy.io.matlab import MatReadError
+    try:
+        content = loadmat(path)
+        names = [str(n[0]) if np.ndim(n) else str(n) for n in content["names"].ravel()]
+        frame = pd.DataFrame(content["data"], columns=names)
+        frame.insert(0, "time", content["time"].ravel())
+    except (MatReadError, IndexError, KeyError, TypeError) as exc:  # scipy's, on garbage
+        raise ValueError(f"not a MAT file of a run ({type(exc).__name__}: {exc})") from None
     return frame
 
 
