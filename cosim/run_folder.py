@@ -71,9 +71,9 @@ def remove_stale(parent: Path) -> list[Path]:
     """Settle what killed runs left in ``parent`` (SIGKILL, a crash, out of memory): each
     ``.NAME.*.partial`` staging folder and ``.NAME.lock`` whose lock no process holds.
 
-    A staging folder that holds a ``run.json`` (a run that streamed its recording, see
-    :mod:`cosim.journal`) is kept as a visible run folder (:func:`keep_unfinished`);
-    one without is removed, as is a lock nobody holds. Says what it did; returns the
+    A staging folder that holds a ``run.json`` or ``sweep.json`` (:func:`_has_record`)
+    is kept as a visible folder (:func:`keep_unfinished`); one without is removed, as
+    is a lock nobody holds. Says what it did; returns the
     paths it removed or kept.
     """
     removed, kept = [], []
@@ -82,7 +82,7 @@ def remove_stale(parent: Path) -> list[Path]:
         lock = parent / f".{name}.lock"
         if _held(lock):
             continue
-        if (partial / "run.json").is_file():
+        if _has_record(partial):
             kept.append(keep_unfinished(partial, parent / name))
             continue
         shutil.rmtree(partial, ignore_errors=True)
@@ -95,8 +95,16 @@ def remove_stale(parent: Path) -> list[Path]:
                + ", ".join(p.name for p in removed))
     for folder in kept:
         notice(f"a run was killed before it finished: what it recorded is in {folder}/ "
-               f"(`cosim audit {folder}` reads it)")
+               + (f"(`cosim audit {folder}` reads it)" if (folder / "run.json").is_file()
+                  else "(rows.jsonl: one line per finished point)"))
     return removed + kept
+
+
+def _has_record(staging: Path) -> bool:
+    """Whether a staging folder holds what a user can read: a run.json (a run that
+    streamed its recording, :mod:`cosim.journal`) or a sweep.json (a sweep whose rows
+    stream into it, :data:`cosim.sweep.run.ROWS`)."""
+    return any((staging / name).is_file() for name in ("run.json", "sweep.json"))
 
 
 def keep_unfinished(staging: Path, target: Path) -> Path:
@@ -270,7 +278,7 @@ class RunFolder:
         so far as a visible run folder (:func:`keep_unfinished`), or nothing when the
         run had not started recording; the lock is released. Returns the folder."""
         kept = None
-        if self.staging is not None and (self.staging / "run.json").is_file():
+        if self.staging is not None and _has_record(self.staging):
             kept = keep_unfinished(self.staging, self.target)
             self.staging = None
         self.abandon()

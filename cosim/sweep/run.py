@@ -26,7 +26,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.errors import SweepError
-from cosim.files import atomic_path
+from cosim.files import atomic_path, jsonable
 from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.headline import VERDICTS
 from cosim.sweep.points import Point, make_points
@@ -255,6 +255,8 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
                                validate, reuse)
     t_checked = time.perf_counter()
     out = Path(out) if out is not None else None
+    if out is not None:
+        write_provisional(out, exp.path, axes, points)
     client, cluster = _connect(scheduler, workers)
     try:
         n_workers = len(client.nthreads())
@@ -279,12 +281,14 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
                 "seed": seed, "overrides": dict(overrides or {}), "axes": axes,
                 "points": len(points), "scheduler": scheduler or "embedded LocalCluster",
                 "workers": n_workers, "timeout_s": timeout_s, "interrupted": interrupted,
+                "status": "interrupted" if interrupted else "complete",
                 "reuse": reuse, "phases": phases,
                 "status_counts": {str(k): int(v) for k, v in
                                   frame["status"].map(_status_kind).value_counts().items()},
                 "wall_time_s": wall}
         try:
             write_results(out, frame, axes, info)
+            (out / ROWS).unlink(missing_ok=True)   # the table holds them now
         except OSError as exc:       # a full disk: the rows are kept elsewhere if they can be
             rescue = Path(tempfile.mkdtemp(prefix="cosim-rescue-sweep-"))
             try:
@@ -345,6 +349,7 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
         bar = tqdm(total=len(futures), unit="run", desc="sweep", file=sys.stderr,
                    leave=True, mininterval=0.25)
     deaths = _WorkerDeaths()
+    rows = open(out / ROWS, "a", encoding="utf-8") if out is not None else None
     try:
         for future in distributed.as_completed(futures):
             i = index[future.key]
@@ -355,6 +360,9 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
             if series is not None and out is not None:
                 with atomic_path(out / "series" / f"run_{i}.parquet") as tmp:
                     series.to_parquet(tmp, index=False)
+            if rows is not None:
+                rows.write(json.dumps(jsonable(outcomes[i])) + "\n")
+                rows.flush()           # in the kernel's hands: a SIGKILL keeps the line
             future.release()
             if bar is not None:
                 bar.update(1)
@@ -366,6 +374,8 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
         return outcomes, True
     finally:
         deaths.close()
+        if rows is not None:
+            rows.close()
         if bar is not None:
             bar.close()
     return outcomes, False
@@ -456,6 +466,23 @@ def _outcome(future, index: int, deaths: _WorkerDeaths | None = None) -> dict:
         text = str(exc) or "no message"
         return {"index": index, "status": f"worker error: {type(exc).__name__}: {text}",
                 "wall_time_s": math.nan}
+
+
+#: The rows of the points finished so far, one JSON object per line, in the sweep's
+#: folder while it runs: what a killed sweep leaves (``pandas.read_json(path, lines=True)``).
+ROWS = "rows.jsonl"
+
+
+def write_provisional(out: Path, experiment: Path, axes: list[str], points: list) -> None:
+    """``sweep.json`` before any point runs: ``status: incomplete`` and every point's
+    values and seed, so that the rows a killed sweep left (:data:`ROWS`) can be read
+    against them. The finished sweep writes its own over it."""
+    info = {"status": "incomplete", "experiment": str(experiment), "axes": axes,
+            "rows": ROWS,
+            "points": [{"point": p.index, "seed": p.seed, "values": p.values}
+                       for p in points]}
+    with atomic_path(Path(out) / "sweep.json") as tmp:
+        tmp.write_text(json.dumps(jsonable(info), indent=2) + "\n")
 
 
 def write_results(out: Path, frame: pd.DataFrame, axes: list[str], info: dict) -> list[Path]:
