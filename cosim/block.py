@@ -209,6 +209,15 @@ class Block:
         self.params[name] = new
         p[self.parameter_slice(name)] = np.atleast_1d(np.asarray(new, dtype=float)).ravel()
 
+    def checks_event_values(self) -> bool:
+        """Whether :meth:`event_value` decides what :meth:`set_parameter` takes: true for
+        the base's, and for an override that keeps its rules (it says so with
+        ``EVENT_VALUES_AS_DECLARED = True``); a block whose override has rules of its own
+        (a delay per channel, a controller's pairs) checks its values at the event."""
+        declared = getattr(type(self), "EVENT_VALUES_AS_DECLARED", None)
+        return declared if declared is not None else \
+            type(self).set_parameter is Block.set_parameter
+
     def event_value(self, name: str, value: Any) -> Any:
         """``value`` as a timed event would set parameter ``name`` to it (the plan checks
         every event with it before the run).

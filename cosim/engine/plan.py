@@ -447,7 +447,8 @@ class Plan:
                                  "change during a run", where, spec.path + ("parameter",))
                     continue
                 try:
-                    block.event_value(spec.parameter, spec.value)
+                    if block.checks_event_values():
+                        block.event_value(spec.parameter, spec.value)
                 except BlockConfigError as exc:
                     problems.add(f"event value: {exc}", self.diagram.where(
                         spec.path + ("value",)) or where, spec.path + ("value",))

@@ -461,6 +461,9 @@ class FmuBlock(Block):
         """Make the instance as if just instantiated, for another run (``fmi*Reset``)."""
         self.instance.reset()
 
+    #: set_parameter below adds FMI's tunability to the base's rules (Block.event_value).
+    EVENT_VALUES_AS_DECLARED = True
+
     def set_parameter(self, name, value, p) -> None:
         spec = self._parameter_spec(name)
         if not spec.tunable:
