@@ -15,12 +15,14 @@ import os
 import signal
 import sys
 import tempfile
+import threading
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
 from cosim.diagram.overrides import split_override
 from cosim.energy.files import audit_run, read_run, write_audit
+from cosim.engine.runtime import where_running
 from cosim.errors import CosimError, RunFilesError, Terminated, choices, did_you_mean
 from cosim.info import describe
 from cosim.notices import show_on_stderr
@@ -131,8 +133,10 @@ def cmd_run(args) -> int:
     folder = _claim_folder(args.out, _named_after(Path(args.diagram)), args.force)
     fmt = args.format or ("csv" if args.csv else "parquet")
     try:
+        main_thread = threading.get_ident()
         with _signals_stop_the_run(), watched(getattr(args, "timeout", None),
-                                              abandon=folder.keep_unfinished):
+                                              abandon=folder.keep_unfinished,
+                                              locate=lambda: where_running(main_thread)):
             result = diagram.run(stop_time=args.stop_time, algorithm=args.algorithm,
                                  engine=args.engine, profile=args.profile,
                                  progress=not args.quiet, stream_to=folder.staging)

@@ -139,6 +139,18 @@ class Journal:
         remove(self.folder)
 
 
+def note_stop(folder: Path, error: str, where: tuple | None = None) -> None:
+    """Say in the provisional run.json of ``folder`` why and where the run ended
+    (``where``: block, time [s], step), when the run cannot say it itself (stuck)."""
+    path = Path(folder) / "run.json"
+    info = json.loads(path.read_text())
+    info["error"] = error
+    if where is not None:
+        info["error_at"] = {"block": where[0], "time_s": where[1], "step": where[2]}
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(info, indent=2) + "\n")
+
+
 def remove(folder: Path) -> None:
     """Delete the journal files in ``folder``: its run has written its series."""
     for name in (DATA, ROWS):

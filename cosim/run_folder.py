@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from cosim.errors import RunFolderError
+from cosim.journal import note_stop
 from cosim.notices import notice
 
 #: The most bytes of a diagram's name a default run folder's name takes.
@@ -273,12 +274,19 @@ class RunFolder:
                 except OSError:
                     pass
 
-    def keep_unfinished(self) -> Path | None:
+    def keep_unfinished(self, error: str | None = None, where: tuple | None = None
+                        ) -> Path | None:
         """What a process that ends now without finishing leaves: the recording streamed
-        so far as a visible run folder (:func:`keep_unfinished`), or nothing when the
+        so far as a visible run folder (:func:`keep_unfinished`), its run.json saying
+        ``error`` and ``where`` (block, time [s], step) when given, or nothing when the
         run had not started recording; the lock is released. Returns the folder."""
         kept = None
         if self.staging is not None and _has_record(self.staging):
+            if error is not None and (self.staging / "run.json").is_file():
+                try:
+                    note_stop(self.staging, error, where)
+                except (OSError, ValueError):
+                    pass                  # the samples matter more than the note
             kept = keep_unfinished(self.staging, self.target)
             self.staging = None
         self.abandon()

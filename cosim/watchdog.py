@@ -36,7 +36,8 @@ STOPS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGALRM)
 
 @contextmanager
 def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
-            abandon: Callable[[], object] | None = None):
+            abandon: Callable[[str, tuple | None], object] | None = None,
+            locate: Callable[[], tuple | None] | None = None):
     """Run the block inside under a timeout and a watchdog (see the module).
 
     Parameters
@@ -46,8 +47,13 @@ def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
     grace_s : float
         How long the loop has to stop after a stop signal [s].
     abandon : callable, optional
-        Called by the watchdog before it ends the process (settle what is unfinished);
-        must not block; may return the folder it kept, which the message names.
+        ``abandon(error, where)``, called by the watchdog before it ends the process
+        (settle what is unfinished: ``error`` says what happened, ``where`` is what
+        ``locate`` found); must not block; may return the folder it kept, which the
+        message names.
+    locate : callable, optional
+        ``(block, time [s], step)`` of the stuck loop, or None
+        (:func:`cosim.engine.runtime.where_running`).
     """
     if timeout_s is not None and not timeout_s > 0:
         raise ValueError(f"the timeout must be positive, got {timeout_s}")
@@ -61,7 +67,7 @@ def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
     previous_alarm = signal.signal(signal.SIGALRM, timed_out)
     done = threading.Event()
     thread = threading.Thread(target=_watch, name="cosim-watchdog", daemon=True,
-                              args=(read_end, done, timeout_s, grace_s, abandon))
+                              args=(read_end, done, timeout_s, grace_s, abandon, locate))
     thread.start()
     try:
         yield
@@ -76,7 +82,8 @@ def watched(timeout_s: float | None = None, grace_s: float = GRACE_S,
 
 
 def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_s: float,
-           abandon: Callable[[], object] | None) -> None:
+           abandon: Callable[[str, tuple | None], object] | None,
+           locate: Callable[[], tuple | None] | None) -> None:
     deadline = time.monotonic() + timeout_s if timeout_s is not None else None
     asked = None          # (signal, when) of the first stop signal
     while not done.is_set():
@@ -94,20 +101,29 @@ def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_
             deadline = None
             os.kill(os.getpid(), signal.SIGALRM)      # the main thread's handler stops it
         if asked is not None and now >= asked[1] + grace_s and not done.is_set():
-            _give_up(asked[0], grace_s, timeout_s, abandon)
+            _give_up(asked[0], grace_s, timeout_s, abandon, locate)
 
 
 def _give_up(stop: signal.Signals, grace_s: float, timeout_s: float | None,
-             abandon: Callable[[], object] | None) -> None:
+             abandon: Callable[[str, tuple | None], object] | None,
+             locate: Callable[[], tuple | None] | None) -> None:
     what = f"--timeout {timeout_s:g} s" if stop == signal.SIGALRM else stop.name
+    where = None
+    try:
+        where = locate() if locate is not None else None
+    except Exception:  # noqa: BLE001, S110 - the message goes out without the place
+        pass
+    who = (f"block '{where[0]}' is stuck at t = {where[1]:g} s (step {where[2]})"
+           if where and where[0] else "a block is stuck")
+    error = (f"the loop did not stop within {grace_s:g} s of {what}: {who} in a call "
+             "that never returns (an FMU's step?)")
     kept = None
     try:
         if abandon is not None:
-            kept = abandon()
+            kept = abandon(error, where)
     finally:
         sys.stderr.write(
-            f"error: the loop did not stop within {grace_s:g} s of {what}: a block is stuck "
-            "in a call that never returns (an FMU's step?); ending the process"
+            f"error: {error}; ending the process"
             + (f"; what was recorded until then is in {kept}/ (`cosim audit {kept}`)"
                if kept else " without the recording")
             + " (run it again with --engine python and a shorter --stop-time to see "

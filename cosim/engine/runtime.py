@@ -83,6 +83,37 @@ def apply_event(plan, event, t: float) -> dict:
             "work_J": after - before if before is not None else None}
 
 
+#: The loops' run functions, whose frames tell where a run is (:func:`where_running`).
+LOOP_FUNCTIONS = ("run_plan", "run_compiled")
+
+
+def where_running(thread_id: int) -> tuple[str | None, float, int] | None:
+    """``(block, time [s], step)`` of the loop running in thread ``thread_id``, read from
+    its frame, or None when no loop runs there.
+
+    For a watchdog in another thread, when the loop is stuck in a foreign call and
+    cannot say it itself: the Python loop's ``current`` slot and ``at`` step, or the
+    compiled loop's cursor (``cursor[0]`` the running block, ``cursor[1]`` the step
+    whose time it computes), as the loops keep them for their own error messages.
+    """
+    frame = sys._current_frames().get(thread_id)
+    while frame is not None:
+        if frame.f_code.co_name in LOOP_FUNCTIONS and "plan" in frame.f_locals:
+            local = frame.f_locals
+            plan, current = local["plan"], local.get("current")
+            block = current.block.name if current is not None else None
+            if "cursor" in local:
+                k = int(local["cursor"][0])
+                if block is None and k >= 0:
+                    block = plan.slots[k].block.name
+                step = int(local["cursor"][1]) if k >= 0 else int(local.get("n", 0))
+            else:
+                step = int(local.get("at", 0))
+            return block, float(plan.time_at(step)), step
+        frame = frame.f_back
+    return None
+
+
 def stopped_by(exc: BaseException, block: str | None, time: float,
                step: int) -> tuple[str, SimulationError]:
     """``(status, error)`` of a run that ``exc`` stopped in ``block`` at ``time`` [s].

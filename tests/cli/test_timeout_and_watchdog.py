@@ -66,19 +66,62 @@ def test_a_loop_stuck_in_a_foreign_call_is_ended_keeping_what_it_recorded(tmp_pa
     child.send_signal(signal.SIGTERM)
     _, stderr = child.communicate(timeout=120)    # it ends: the watchdog's 10 s grace
     assert child.returncode == 128 + signal.SIGTERM
-    assert "did not stop within 10 s of SIGTERM: a block is stuck" in stderr
+    stuck = ("did not stop within 10 s of SIGTERM: block 'call' is stuck at t = 0.5 s "
+             "(step 50) in a call that never returns")
+    assert stuck in stderr
     kept = tmp_path / "run.incomplete"
     assert f"what was recorded until then is in {kept}/" in stderr
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".run")]  # no lock, staging
     info, frame = read_run(kept)      # the block outputs its time: 0 .. 0.48 s, exact
     assert info["status"] == "incomplete" and len(frame) == 49
+    assert stuck in info["error"]
+    assert info["error_at"] == {"block": "call", "time_s": 0.5, "step": 50}
     assert np.array_equal(frame["call.y"].to_numpy(), np.arange(49) * 0.01)
     # --timeout alone ends it the same way, with the timeout's exit status
     done = cosim("run", str(diagram), "--out", str(tmp_path / "run2"), "--no-report",
                  "--timeout", "5")
     assert done.returncode == 124
-    assert "did not stop within 10 s of --timeout 5 s" in done.stderr
+    assert "did not stop within 10 s of --timeout 5 s: block 'call' is stuck" in done.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_the_compiled_loop_stuck_in_an_fmu_names_the_fmu_and_keeps_the_samples(tmp_path):
+    """The msd FMU, changed to spin forever from t = 0.5 s, on the compiled loop: the
+    watchdog reads the loop's cursor to name the block and the step."""
+    fmu = tmp_path / "msd"
+    shutil.copytree(ROOT / "fmus" / "msd", fmu)
+    model = fmu / "sources" / "msd_model.c"
+    head = "static int derivatives(cosim_vars *v)\n{\n    double *r = v->r;\n"
+    text = model.read_text()
+    assert text.count(head) == 1
+    model.write_text(text.replace(head, head + "    while (r[R_TIME] >= 0.5) { "
+                                               "__asm__ volatile(\"\"); }\n"))
+    diagram = tmp_path / "stuck_fmu.yaml"
+    diagram.write_text(f"time: {{start: 0, stop: 10, step: 0.001}}\nengine: compiled\n"
+                       f"blocks:\n  plant: {{fmu: {fmu}}}\n")
+    out = tmp_path / "run"
+    child = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(diagram), "--out",
+                              str(out), "--no-report", "--quiet"], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300      # until it spins: the samples stop growing
+    counts = []
+    while time.monotonic() < deadline and child.poll() is None:
+        time.sleep(0.5)
+        counters = list(tmp_path.glob(".run.*.partial/recording.rows"))
+        counts.append(int(np.fromfile(counters[0], np.int64, 1)[0]) if counters else 0)
+        if len(counts) > 4 and counts[-1] == counts[-4] > 0:
+            break
+    child.send_signal(signal.SIGTERM)
+    _, stderr = child.communicate(timeout=120)
+    assert child.returncode == 128 + signal.SIGTERM, stderr[-2000:]
+    assert "block 'plant' is stuck at t = 0.49" in stderr or \
+        "block 'plant' is stuck at t = 0.5 s" in stderr, stderr[-2000:]
+    info, frame = read_run(tmp_path / "run.incomplete")
+    assert info["error_at"]["block"] == "plant" and 499 <= info["error_at"]["step"] <= 500
+    assert len(frame) == info["error_at"]["step"]          # every sample before it
+    assert np.array_equal(frame["time"].to_numpy(), np.arange(len(frame)) * 0.001)
 
 
 def test_timeout_must_be_a_positive_number(capsys):

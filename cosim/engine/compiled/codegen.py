@@ -141,7 +141,10 @@ def generate(plan, recorders, profile: bool = False) -> LoopSource:
         return out
 
     w = _Writer()
-    w.add("@njit(cache=True, boundscheck=False)",
+    # nogil: the chunk runs without the GIL, so that the watchdog thread can still act
+    # (name the block, keep the recording, end the process) when an FMU call in it
+    # never returns; the chunk touches no Python object.
+    w.add("@njit(cache=True, boundscheck=False, nogil=True)",
           f"def run_chunk({', '.join(arg_names)}):")
     w.depth = 1
     w.add("sa = s.ctypes.data", "st = 0", "h = 0.0", "t0 = grid[0]", "dt = grid[1]")
