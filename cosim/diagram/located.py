@@ -66,6 +66,49 @@ MAX_VALUES = 1_000_000
 #: string repeats it too (a 10 MB string aliased 1000 times is 10 GB).
 MAX_TEXT = 64 * 2**20
 
+#: The most values a document may hold as written (before aliases expand): checked
+#: before the round-trip parse, which keeps a line and column for every value and
+#: needs minutes and gigabytes for millions of them (a 2e6-element vector in a 10 MB
+#: file: 400 s and 3.4 GB before MAX_VALUES refused it). A diagram is tens to
+#: thousands of values; data belongs in a file a block reads.
+MAX_WRITTEN = 200_000
+#: Characters that precede every value of a YAML text: with fewer of them than
+#: MAX_WRITTEN, a text cannot hold more values, and is not scanned.
+_SEPARATORS = ",\n:-[{?"
+
+
+def _check_written_size(text: str, file: str) -> None:
+    """Refuse a text that holds more than :data:`MAX_WRITTEN` values, cheaply: a count
+    of separators first, then, only for a text that might, libyaml's event scanner
+    (PyYAML's C parser), stopped at the value past the limit.
+
+    Raises
+    ------
+    DiagramError
+        At the line of that value.
+    """
+    if sum(text.count(c) for c in _SEPARATORS) < MAX_WRITTEN:
+        return
+    import yaml
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    counted = (yaml.ScalarEvent, yaml.AliasEvent, yaml.SequenceStartEvent,
+               yaml.MappingStartEvent)
+    n = 0
+    try:
+        for event in yaml.parse(text, Loader=loader):
+            if isinstance(event, counted):
+                n += 1
+                if n > MAX_WRITTEN:
+                    mark = event.start_mark
+                    raise DiagramError(Problem(
+                        f"the document holds more than {MAX_WRITTEN:,} values as written "
+                        f"(value {MAX_WRITTEN + 1:,} is at line {mark.line + 1})",
+                        Location(file, mark.line + 1, mark.column + 1),
+                        suggestion="keep large data (a long vector, a table) in a data file "
+                        "a block reads (RecordedForce's file:, a CSV)"))
+    except yaml.YAMLError:
+        return                          # malformed: the round-trip parse says where
+
 
 class _Budget:
     """Counts the values and string characters converted so far; refuses the value past
@@ -170,6 +213,7 @@ def parse_yaml(text: str, file: str = "<string>") -> LocatedDoc:
 
 
 def _parse(text: str, file: str) -> LocatedDoc:
+    _check_written_size(text, file)
     yaml = YAML(typ="rt")
     yaml.allow_duplicate_keys = False
     try:

@@ -10,7 +10,7 @@ import pytest
 
 import cosim
 from cosim.block import MAX_STATE_VALUES
-from cosim.diagram.located import MAX_TEXT
+from cosim.diagram.located import MAX_TEXT, MAX_WRITTEN
 from cosim.diagram.overrides import split_override
 from cosim.errors import CosimError, DiagramError
 from cosim.files import DOCUMENT_LIMIT, InputFileError, read_bounded
@@ -64,6 +64,21 @@ def test_a_document_larger_than_its_limit_is_refused_by_size(tmp_path):
     path.write_text(SINE + "#" * DOCUMENT_LIMIT + "\n")
     with pytest.raises(DiagramError, match=f"larger than the {DOCUMENT_LIMIT // 2**20} MiB"):
         cosim.load(path)
+
+
+def test_a_document_of_too_many_written_values_is_refused_before_the_parse():
+    """A 300 000-element vector: refused by the libyaml pre-scan at the line that holds
+    it (the round-trip parse would have taken minutes); a text whose separators are
+    in a comment only is not refused."""
+    vector = ", ".join(["1.5"] * 300_000)
+    text = ("time: {start: 0, stop: 1, step: 0.1}\nblocks:\n"
+            f"  c: {{type: Constant, parameters: {{value: [{vector}]}}}}\n")
+    with pytest.raises(DiagramError, match=f"holds more than {MAX_WRITTEN:,} values as "
+                                           r"written \(value 200,001 is at line 3\)"):
+        cosim.loads(text, name="big.yaml")
+    commented = ("# " + "," * 300_000 + "\ntime: {start: 0, stop: 1, step: 0.1}\n"
+                 "blocks:\n  c: {type: Constant}\n")
+    cosim.loads(commented).validate()
 
 
 def test_an_alias_of_a_long_string_stops_at_the_text_budget():
