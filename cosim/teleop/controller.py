@@ -31,7 +31,7 @@ Each part switches off with one parameter, so ablations are one line.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -508,13 +508,21 @@ def control_law(u, tanks, p, T, y, new_tanks):
     store_tanks(control_sample(u, tanks, p, T, y), new_tanks)
 
 
+def tunable_as_laid_out(parameters: tuple) -> tuple:
+    """The declarations with ``tunable`` as :data:`LAYOUT` says: the one place that
+    decides which parameters a timed event may change, so that ``cosim validate``
+    refuses an event on any other (a parameter without a field keeps its own)."""
+    return tuple(replace(p, tunable=field.tunable)
+                 if (field := LAYOUT.field(p.name)) is not None else p for p in parameters)
+
+
 @register_block
 class LeeLiController(Block):
     """The passive bilateral controller of Lee & Li (see the module docstring)."""
 
     discrete_time = True
     default_step = 0.002  # 500 Hz, as in the paper's experiments
-    parameters = (
+    parameters = tunable_as_laid_out((
         Parameter("rho", 15.0, "", "power scaling rho (1), (3)"),
         Parameter("eta", 0.6, "", "inertia scaling eta (12), (49)"),
         Parameter("Kp", (60.0, 30.0), "N.m/rad", "coordination spring Kp (29)"),
@@ -562,7 +570,7 @@ class LeeLiController(Block):
         Parameter("E_L_bound", 0.5, "J", "bound of the locked kinetic energy (74) for (75)"),
         Parameter("alpha_scale", (1.0, 1.0), "", "kinematic scaling q1 -> A q2 + o: A"),
         Parameter("alpha_offset", (0.0, 0.0), "rad", "kinematic scaling offset o"),
-    )
+    ))
     inputs = (
         Signal("q_master", 2, "rad", default=None), Signal("qd_master", 2, "rad/s", default=None),
         Signal("q_slave", 2, "rad", default=None), Signal("qd_slave", 2, "rad/s", default=None),

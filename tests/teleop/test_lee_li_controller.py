@@ -540,3 +540,20 @@ def test_an_event_between_samples_keeps_the_grid_and_the_ledger(tmp_path):
     changes = np.flatnonzero(np.any(np.diff(tau, axis=0) != 0.0, axis=1)) + 1
     assert np.all(changes % RATIO == 0)
     assert np.all(before[samples] + kappa[samples] <= kappa[0] + 1e-9)
+
+
+def test_validate_refuses_an_event_on_a_parameter_the_controller_cannot_change():
+    """Tunability has one owner, the packed layout: an event on D_max (laid out, not
+    tunable) is a located error of validate, not a failed run at the event; on eta
+    (tunable) it plans."""
+    from cosim.teleop.controller import LAYOUT
+    declared = {p.name: p.tunable for p in LeeLiController.parameters}
+    for field in LAYOUT.fields:
+        if field.name in declared:
+            assert declared[field.name] == field.tunable, field.name
+    experiment = Path(__file__).resolve().parents[2] / "experiments" / "contact_delay_35ms.yaml"
+    event = {"at": 1.0, "block": "controller", "value": 1.0}
+    with pytest.raises(cosim.DiagramError, match="parameter 'D_max' of 'controller' "
+                                                 "cannot change during a run"):
+        cosim.load(experiment, {"events": [{**event, "parameter": "D_max"}]}).validate()
+    cosim.load(experiment, {"events": [{**event, "parameter": "eta"}]}).validate()
