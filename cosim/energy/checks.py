@@ -34,6 +34,7 @@ import numpy as np
 
 from cosim.energy.evidence import NOT_FINITE, PASSED, closed_group_blind, status_of
 from cosim.errors import choices, did_you_mean
+from cosim.plugins import Registry
 
 #: Keys every check's result has: ``passed`` (bool); ``margin_J``, the smallest over
 #: time of how far the group is from failing [J] (negative, beyond round-off, when it
@@ -125,8 +126,11 @@ class GroupCheck:
         return result
 
 
-#: Registered check kinds by name.
-GROUP_CHECKS: dict[str, GroupCheck] = {}
+#: Registered check kinds by name: a plugin Registry like the other extension points, so
+#: that a check kind a plugin registers is known wherever a check is looked up first.
+GROUP_CHECKS: Registry[GroupCheck] = Registry("group check")
+#: The GroupCheck made for each (name, judge): registering a judge again is harmless.
+_MADE: dict[tuple, GroupCheck] = {}
 
 
 def register_check(name: str) -> Callable:
@@ -138,9 +142,7 @@ def register_check(name: str) -> Callable:
         If another function is registered under ``name`` already.
     """
     def register(judge: Callable[[GroupSeries], dict]) -> Callable[[GroupSeries], dict]:
-        if name in GROUP_CHECKS and GROUP_CHECKS[name].judge is not judge:
-            raise ValueError(f"group check '{name}' is registered twice")
-        GROUP_CHECKS[name] = GroupCheck(name, judge)
+        GROUP_CHECKS.register(name, _MADE.setdefault((name, judge), GroupCheck(name, judge)))
         return judge
     return register
 

@@ -115,3 +115,24 @@ def test_the_unknown_block_type_error_names_the_plugins_that_failed(monkeypatch)
     assert message.startswith("unknown block type 'NoSuchController'; plugin gone "
                               "(cosim_no_such_application.plugin:register) failed to load: "
                               "ModuleNotFoundError: No module named 'cosim_no_such_application'")
+
+
+def register_a_check() -> None:
+    """A plugin: registers a group check kind."""
+    from cosim.energy.checks import register_check
+    register_check("plugin_check")(lambda series: {"passed": True, "margin_J": 0.0,
+                                                   "t_min_s": 0.0, "violations": []})
+
+
+def test_a_check_kind_a_plugin_registers_is_known_where_checks_are_looked_up(monkeypatch):
+    """GROUP_CHECKS is a Registry: asking it for a kind it lacks loads the plugins, as
+    the block-type registry does (a plain dict knew a plugin's kind only if another
+    registry had happened to load the plugins first)."""
+    from cosim.energy.checks import GROUP_CHECKS
+    declared = [point("checks", "register_a_check")]
+    monkeypatch.setattr(GROUP_CHECKS, "plugins", Plugins(GROUP, lambda group: declared))
+    try:
+        assert "plugin_check" in GROUP_CHECKS
+        assert GROUP_CHECKS["plugin_check"].name == "plugin_check"
+    finally:
+        GROUP_CHECKS.pop("plugin_check", None)
