@@ -20,6 +20,7 @@ import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
+from cosim.choices import ALGORITHMS, ENGINES
 from cosim.diagram.overrides import split_override
 from cosim.energy.files import audit_run, read_run, write_audit
 from cosim.engine.runtime import where_running
@@ -389,8 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output directory (default runs/NAME-TIMESTAMP)")
     run.add_argument("--force", action="store_true", help="allow writing into a non-empty --out")
     run.add_argument("--stop-time", type=float, help="override time.stop [s]")
-    run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi", "jacobi-plain"])
-    run.add_argument("--engine", choices=["auto", "compiled", "python"],
+    run.add_argument("--algorithm", choices=ALGORITHMS)
+    run.add_argument("--engine", choices=ENGINES,
                      help="which loop runs the diagram (default: the diagram's engine:, "
                      "else auto: compiled when every block can be)")
     run.add_argument("--profile", action="store_true",

@@ -45,11 +45,12 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.block import Block, BlockConfigError
+from cosim.choices import COUPLING_METHODS
 from cosim.kernel import kernel
 from cosim.ports import Parameter, Signal
 
-#: Method name -> its code in the parameter vector.
-METHODS = {"nepce": 1.0, "passivity": 2.0}
+#: Method name -> its code in the parameter vector (its index among the methods).
+METHODS = {name: float(code) for code, name in enumerate(COUPLING_METHODS) if code}
 
 
 @kernel

@@ -17,6 +17,7 @@ import copy
 
 import jsonschema
 
+from cosim.choices import ALGORITHMS, COUPLING_METHODS, ENGINES
 from cosim.diagram.located import LocatedDoc
 from cosim.errors import Problem, choices, did_you_mean, shown, shown_name
 from cosim.plugins import Registry
@@ -85,7 +86,7 @@ COUPLING = {
     "additionalProperties": False,
     "required": ["method"],
     "properties": {
-        "method": {"enum": ["zoh", "nepce", "passivity"]},
+        "method": {"enum": list(COUPLING_METHODS)},
         "gain": {"type": "number", "exclusiveMinimum": 0, "maximum": 2},
         "max_damping": _positive,
     },
@@ -205,8 +206,8 @@ DIAGRAM = {
             "required": ["stop", "step"],
             "properties": {"start": _number, "stop": _number, "step": _positive},
         },
-        "algorithm": {"enum": ["gauss-seidel", "jacobi", "jacobi-plain"]},
-        "engine": {"enum": ["auto", "compiled", "python"]},
+        "algorithm": {"enum": list(ALGORITHMS)},
+        "engine": {"enum": list(ENGINES)},
         "blocks": {"type": "object", "minProperties": 1, "additionalProperties": BLOCK,
                    "propertyNames": {"pattern": r"^[A-Za-z_][A-Za-z0-9_]*$"}},
         "connections": {"type": "array", "items": CONNECTION},

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from numba.core.errors import NumbaError
 
+from cosim.choices import ENGINES
 from cosim.engine.compiled import prepare
 from cosim.engine.loop import PythonLoop
 from cosim.errors import DiagramError, NotCompilable, Problem
 
-ENGINES = ("auto", "compiled", "python")
 #: The most blocks a diagram may have for its loop to be compiled. numba's compile time
 #: and memory grow with the generated loop: measured on a 2-core VM, a chain of 24
 #: Gain blocks takes 12 s and 410 MB, 48 take 33 s and 850 MB, 150 exhaust numba's

@@ -26,6 +26,7 @@ import numpy as np
 
 from cosim.block import Block, BlockConfigError
 from cosim.blocks.registry import UnknownBlockType, block_type
+from cosim.choices import ALGORITHMS
 from cosim.diagram.located import relative_to_source
 from cosim.diagram.model import Diagram
 from cosim.diagram.structure import structure_key
@@ -117,10 +118,9 @@ class Plan:
         #: What of the diagram the plan is built on, as planned (see :meth:`renew`).
         self.structure = structure_key(diagram)
         self.algorithm = algorithm or diagram.algorithm
-        if self.algorithm not in ("gauss-seidel", "jacobi", "jacobi-plain"):
+        if self.algorithm not in ALGORITHMS:
             raise DiagramError(Problem(f"unknown algorithm {self.algorithm!r}",
-                                       suggestion="use gauss-seidel, jacobi or "
-                                       "jacobi-plain"))
+                                       suggestion=f"use {choices(ALGORITHMS)}"))
         self.blocks: list[Block] = []
         self.slots: list[Slot] = []
         #: Where the recording streams to (a :class:`cosim.journal.Journal`), or None: in
