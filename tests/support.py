@@ -127,6 +127,23 @@ def without_energy_annotation(source_fmu, into) -> "Path":
     return copy
 
 
+#: C functions for :class:`ForeignCall`: one that never returns (deaf to signals, as an
+#: FMU's step stuck in an endless loop), one that segfaults.
+SPIN_C = "void spin(void) { for (;;) { __asm__ volatile(\"\"); } }\n"
+CRASH_C = "void crash(void) { *(volatile int *)0 = 1; }\n"
+
+
+def shared_library(folder, name: str, source: str):
+    """``folder/lib<name>.so`` built with gcc from the C ``source``; its path."""
+    import subprocess
+    from pathlib import Path
+    c_file, library = Path(folder) / f"{name}.c", Path(folder) / f"lib{name}.so"
+    c_file.write_text(source)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-o", str(library), str(c_file)],
+                   check=True)
+    return library
+
+
 class ForeignCall(Block):
     """Calls ``function()`` (``spin`` by default) of the shared library ``library`` once
     its time reaches ``stuck_at`` [s]: a C loop that never returns (an FMU whose step

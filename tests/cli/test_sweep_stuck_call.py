@@ -5,7 +5,6 @@ next points, and the sweep finishes with every other row."""
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import pytest
 
@@ -13,6 +12,8 @@ pytest.importorskip("distributed")
 
 from cosim.sweep import run_sweep
 from cosim.sweep.worker import STUCK_S
+
+from ..support import SPIN_C, shared_library
 
 EXPERIMENT = """
 time: {{start: 0, stop: 1, step: 0.01}}
@@ -28,11 +29,7 @@ sweep:
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 def test_a_point_stuck_in_a_foreign_call_is_a_timeout_row_and_the_sweep_finishes(tmp_path):
-    source = tmp_path / "spin.c"
-    source.write_text("void spin(void) { for (;;) { __asm__ volatile(\"\"); } }\n")
-    library = tmp_path / "libspin.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-o", str(library), str(source)],
-                   check=True)
+    library = shared_library(tmp_path, "spin", SPIN_C)
     experiment = tmp_path / "stuck.yaml"
     experiment.write_text(EXPERIMENT.format(library=library))
     frame = run_sweep(experiment, timeout_s=2.0, workers=2, out=tmp_path / "out",
