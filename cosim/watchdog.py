@@ -9,7 +9,9 @@ Ctrl-C, SIGTERM and SIGHUP. :func:`watched` wraps the loop:
   loop stops as on Ctrl-C and what was recorded is written;
 * a watchdog thread learns of every stop signal the moment it arrives (the C-level
   handler writes it to a wakeup pipe, whatever the main thread is doing); if the
-  loop has not stopped ``grace_s`` seconds later, it calls ``abandon`` (which
+  loop has neither stopped nor moved on to another step or block (``locate``) for
+  ``grace_s`` seconds (a compiled chunk of slow steps is not stuck), it calls
+  ``abandon`` (which
   keeps what the run streamed so far as a run folder marked incomplete), says on
   stderr that the loop is stuck and where the samples are, and ends the process:
   exit 124 after a timeout, 128 + the signal otherwise.
@@ -85,7 +87,8 @@ def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_
            abandon: Callable[[str, tuple | None], object] | None,
            locate: Callable[[], tuple | None] | None) -> None:
     deadline = time.monotonic() + timeout_s if timeout_s is not None else None
-    asked = None          # (signal, when) of the first stop signal
+    asked = None          # (signal, when) of the first stop signal, or of the last progress
+    last = None           # where the loop was then (locate)
     while not done.is_set():
         now = time.monotonic()
         waits = [t - now for t in (deadline, asked and asked[1] + grace_s) if t is not None]
@@ -96,23 +99,31 @@ def _watch(read_end: int, done: threading.Event, timeout_s: float | None, grace_
             for number in os.read(read_end, 64):
                 if number in STOPS and asked is None:
                     asked = (signal.Signals(number), time.monotonic())
+                    last = _located(locate)
         now = time.monotonic()
         if deadline is not None and now >= deadline:
             deadline = None
             os.kill(os.getpid(), signal.SIGALRM)      # the main thread's handler stops it
         if asked is not None and now >= asked[1] + grace_s and not done.is_set():
+            here = _located(locate)
+            if here is not None and here != last:   # the loop goes on: a long chunk
+                last, asked = here, (asked[0], now)
+                continue
             _give_up(asked[0], grace_s, timeout_s, abandon, locate)
+
+
+def _located(locate: Callable[[], tuple | None] | None) -> tuple | None:
+    try:
+        return locate() if locate is not None else None
+    except Exception:  # noqa: BLE001 - no place: judged as no progress
+        return None
 
 
 def _give_up(stop: signal.Signals, grace_s: float, timeout_s: float | None,
              abandon: Callable[[str, tuple | None], object] | None,
              locate: Callable[[], tuple | None] | None) -> None:
     what = f"--timeout {timeout_s:g} s" if stop == signal.SIGALRM else stop.name
-    where = None
-    try:
-        where = locate() if locate is not None else None
-    except Exception:  # noqa: BLE001, S110 - the message goes out without the place
-        pass
+    where = _located(locate)
     who = (f"block '{where[0]}' is stuck at t = {where[1]:g} s (step {where[2]})"
            if where and where[0] else "a block is stuck")
     error = (f"the loop did not stop within {grace_s:g} s of {what}: {who} in a call "

@@ -24,6 +24,10 @@ from cosim.result import Recording
 #: Recorded rows between two checks for NaN/Inf (and meterings, progress updates). The
 #: compiled loop returns to Python at each check, so this also sets its chunk length.
 CHECK_EVERY = 8192
+#: The most base steps the compiled loop runs before it returns to Python, whatever it
+#: records: a stop signal or --timeout acts within one chunk (0.15 s of the contact
+#: experiment; a decimated recording no longer makes chunks of millions of steps).
+CHUNK_STEPS = 65536
 
 
 def apply_events(plan, due: list, n: int, t: float, passes) -> list[dict]:

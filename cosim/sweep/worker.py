@@ -25,18 +25,21 @@ Ctrl-C, calls :func:`abort_running` on every worker. Both are
 block swallows them. The exception arrives at the next Python bytecode the
 simulating thread runs. The Python loop calls into blocks and FMUs from Python,
 once per block and step, so it stops within one block or FMU call. The compiled
-loop returns to Python only between chunks: at each timed event and every
-:data:`~cosim.engine.runtime.CHECK_EVERY` (8192) recorded rows, so it stops at
-the end of the chunk it is in (typically milliseconds; longer with slow FMUs or
-``record.every`` > 1). The plan is then closed (FMU instances freed) and the worker takes
-the next point. The exception is re-sent every :data:`RESEND_S` seconds until
-seen (a bare ``except:`` somewhere could swallow one) and withdrawn when the
-run ends in time. A single FMU call that never returns (an FMU stuck in C)
-cannot be interrupted this way: :data:`STUCK_S` seconds after the timeout (or
-the abort) the watcher ends the worker process (exit :data:`STUCK_EXIT`, after telling the
-scheduler which task it was), its nanny starts a new one, and the point's row
-says ``timeout`` (a point is tried on a second worker after a death, as after
-any other).
+loop returns to Python only between chunks: at each timed event, every
+:data:`~cosim.engine.runtime.CHECK_EVERY` (8192) recorded rows and every
+:data:`~cosim.engine.runtime.CHUNK_STEPS` base steps, so it stops at the end of
+the chunk it is in (typically milliseconds; longer with slow FMUs). The plan is
+then closed (FMU instances freed) and the worker takes the next point. The
+exception is re-sent every :data:`RESEND_S` seconds until seen (a bare
+``except:`` somewhere could swallow one) and withdrawn when the run ends in
+time. A single FMU call that never returns (an FMU stuck in C) cannot be
+interrupted this way: once the run has made no progress (no other step or
+block, :func:`cosim.engine.runtime.where_running`) for :data:`STUCK_S` seconds
+after the timeout or the abort, the watcher ends the worker process, if it is a
+worker of one thread (whose process runs nothing else): exit
+:data:`STUCK_EXIT`, after telling the scheduler which task it was. Its nanny
+starts a new one, and the point's row says ``timeout`` (a point is tried on a
+second worker after a death, as after any other).
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.engine.runtime import where_running
 from cosim.errors import RunAborted, RunTimeout
 from cosim.pipeline import Prepared, Simulation
 from cosim.scratch import folder
@@ -173,7 +177,9 @@ class _Guard:
         self.cond = threading.Condition()
         self.done = False
         self.reason = None
-        self.since = None     # when the reason was chosen [monotonic s]
+        self.since = None     # when the reason was chosen, or the run last moved on [s]
+        self.where = None     # where the run was then (where_running)
+        self.told = False     # said that it is stuck, in a process that cannot end
         self.sent = False
         self.deadline = None if seconds is None else time.monotonic() + float(seconds)
         threading.Thread(target=self._watch, daemon=True, name="cosim-sweep-guard").start()
@@ -189,11 +195,18 @@ class _Guard:
                     left = None if self.deadline is None else self.deadline - time.monotonic()
                     if left is not None and left <= 0:
                         self.reason, self.since = RunTimeout, time.monotonic()
+                        self.where = where_running(self.thread)
                     else:
                         self.cond.wait(left)
                 else:
-                    if self.sent and time.monotonic() >= self.since + STUCK_S:
-                        _end_stuck_process(self.task)
+                    if self.sent and not self.told and \
+                            time.monotonic() >= self.since + STUCK_S:
+                        here = where_running(self.thread)
+                        if here is not None and here != self.where:  # slow, not stuck
+                            self.where, self.since = here, time.monotonic()
+                        else:     # returns only where the process must not be ended
+                            _end_stuck_process(self.task)
+                            self.told = True
                     self._send(self.reason)
                     self.sent = True
                     self.cond.wait(RESEND_S)
@@ -203,6 +216,7 @@ class _Guard:
         with self.cond:
             if self.reason is None and not self.done:
                 self.reason, self.since = RunAborted, time.monotonic()
+                self.where = where_running(self.thread)
             self.cond.notify_all()
 
     def stop(self) -> None:
@@ -234,12 +248,16 @@ def _end_stuck_process(task: tuple | None) -> None:
     client makes the point's row say ``timeout`` (:func:`cosim.sweep.run.run_tasks`).
     """
     key = task[1] if task else "this point"
-    os.write(2, f"cosim sweep worker {os.getpid()}: the run of {key} is stuck in a call "
-                f"that never returns, {STUCK_S:g} s after it was asked to stop; ending this "
-                "worker process\n".encode())
-    if task is not None:
-        task[0].log_event(STUCK_TOPIC, key)
-        time.sleep(1.0)              # the event goes out with the worker's next batch
+    alone = task is not None and getattr(task[0], "nthreads", 1) == 1
+    said = (f"cosim sweep worker {os.getpid()}: the run of {key} is stuck in a call that "
+            f"never returns, {STUCK_S:g} s after it was asked to stop; "
+            + ("ending this worker process\n" if alone else
+               "this process runs other work too, so it is not ended: restart it\n"))
+    os.write(2, said.encode())
+    if not alone:      # outside Dask, or a worker of several threads: theirs would die too
+        return
+    task[0].log_event(STUCK_TOPIC, key)
+    time.sleep(1.0)                  # the event goes out with the worker's next batch
     os._exit(STUCK_EXIT)
 
 

@@ -18,6 +18,7 @@ from cosim.energy.files import read_run
 
 from ..conftest import LONG_RUN as LONG
 from ..conftest import ROOT
+from ..support import SPIN_C, shared_library
 
 STUCK = """
 time: {{start: 0, stop: 10, step: 0.01}}
@@ -49,11 +50,7 @@ def test_timeout_stops_the_loop_and_keeps_what_was_recorded(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 def test_a_loop_stuck_in_a_foreign_call_is_ended_keeping_what_it_recorded(tmp_path):
-    source = tmp_path / "spin.c"
-    source.write_text("void spin(void) { for (;;) { __asm__ volatile(\"\"); } }\n")
-    library = tmp_path / "libspin.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-o", str(library), str(source)],
-                   check=True)
+    library = shared_library(tmp_path, "spin", SPIN_C)
     diagram = tmp_path / "stuck.yaml"
     diagram.write_text(STUCK.format(library=library))
     out = tmp_path / "run"
@@ -61,10 +58,13 @@ def test_a_loop_stuck_in_a_foreign_call_is_ended_keeping_what_it_recorded(tmp_pa
     child = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(diagram), "--out",
                               str(out), "--no-report", "--quiet"], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8)                     # past 0.5 s of simulated time: spinning
-    assert child.poll() is None
-    child.send_signal(signal.SIGTERM)
-    _, stderr = child.communicate(timeout=120)    # it ends: the watchdog's 10 s grace
+    try:
+        time.sleep(8)                     # past 0.5 s of simulated time: spinning
+        assert child.poll() is None
+        child.send_signal(signal.SIGTERM)
+        _, stderr = child.communicate(timeout=120)    # it ends: the watchdog's 10 s grace
+    finally:
+        child.kill()                      # never left spinning if the test fails
     assert child.returncode == 128 + signal.SIGTERM
     stuck = ("did not stop within 10 s of SIGTERM: block 'call' is stuck at t = 0.5 s "
              "(step 50) in a call that never returns")
@@ -105,16 +105,19 @@ def test_the_compiled_loop_stuck_in_an_fmu_names_the_fmu_and_keeps_the_samples(t
     child = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(diagram), "--out",
                               str(out), "--no-report", "--quiet"], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 300      # until it spins: the samples stop growing
-    counts = []
-    while time.monotonic() < deadline and child.poll() is None:
-        time.sleep(0.5)
-        counters = list(tmp_path.glob(".run.*.partial/recording.rows"))
-        counts.append(int(np.fromfile(counters[0], np.int64, 1)[0]) if counters else 0)
-        if len(counts) > 4 and counts[-1] == counts[-4] > 0:
-            break
-    child.send_signal(signal.SIGTERM)
-    _, stderr = child.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 300      # until it spins: the samples stop growing
+        counts = []
+        while time.monotonic() < deadline and child.poll() is None:
+            time.sleep(0.5)
+            counters = list(tmp_path.glob(".run.*.partial/recording.rows"))
+            counts.append(int(np.fromfile(counters[0], np.int64, 1)[0]) if counters else 0)
+            if len(counts) > 4 and counts[-1] == counts[-4] > 0:
+                break
+        child.send_signal(signal.SIGTERM)
+        _, stderr = child.communicate(timeout=120)
+    finally:
+        child.kill()                           # never left spinning if the test fails
     assert child.returncode == 128 + signal.SIGTERM, stderr[-2000:]
     assert "block 'plant' is stuck at t = 0.49" in stderr or \
         "block 'plant' is stuck at t = 0.5 s" in stderr, stderr[-2000:]
@@ -122,6 +125,37 @@ def test_the_compiled_loop_stuck_in_an_fmu_names_the_fmu_and_keeps_the_samples(t
     assert info["error_at"]["block"] == "plant" and 499 <= info["error_at"]["step"] <= 500
     assert len(frame) == info["error_at"]["step"]          # every sample before it
     assert np.array_equal(frame["time"].to_numpy(), np.arange(len(frame)) * 0.001)
+
+
+DECIMATED = """
+time: {start: 0, stop: 1000000.0, step: 0.001}
+engine: compiled
+blocks:
+  wave: {type: Sine, parameters: {frequency: 0.5}}
+  area: {type: Integrator}
+connections:
+  - {from: wave.y, to: area.u}
+record: {signals: all, every: 100000}
+"""
+
+
+@pytest.mark.slow
+def test_a_long_compiled_chunk_is_not_taken_for_a_stuck_call(tmp_path):
+    """8192 recorded rows of every 100 000th step are 8e8 steps (the run 1e9): the loop
+    returns to Python every CHUNK_STEPS steps anyway, so --timeout stops it as Ctrl-C
+    does, and the watchdog, which sees it move on, never ends it."""
+    diagram = tmp_path / "decimated.yaml"
+    diagram.write_text(DECIMATED)
+    warm = cosim("run", str(diagram), "--out", str(tmp_path / "warm"), "--stop-time", "1",
+                 "--no-report")                            # compiled, then from the cache
+    assert warm.returncode == 0, warm.stderr[-2000:]
+    out = tmp_path / "run"
+    done = cosim("run", str(diagram), "--timeout", "5", "--out", str(out), "--no-report")
+    assert done.returncode == 1, done.stderr[-2000:]
+    assert "stuck" not in done.stderr
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    assert "stopped by --timeout after 5 s of wall time" in info["error"]
 
 
 def test_timeout_must_be_a_positive_number(capsys):

@@ -21,7 +21,8 @@ from cosim.engine.compiled.fmi_calls import FUNCTIONS
 from cosim.engine.observers import make_observers
 from cosim.engine.passes import plan_passes
 from cosim.engine.runtime import (
-    CHECK_EVERY, ProgressBar, apply_events, check_finite, drop_non_finite, stopped_by,
+    CHECK_EVERY, CHUNK_STEPS, ProgressBar, apply_events, check_finite, drop_non_finite,
+    stopped_by,
 )
 from cosim.errors import FmiCallError, NonFiniteFound, NotCompilable
 from cosim.notices import if_slow
@@ -140,8 +141,10 @@ def run_compiled(plan, loop: CompiledLoop, progress: bool = False) -> Recording:
                     due.append(events.pop(0))
                 current = plan.slots[due[0].slot]
                 event_work += apply_events(plan, due, n, time_at(n), passes)
+                if plan.journal is not None:
+                    plan.journal.note_events(event_work)
             current = None
-            n_end = events[0].step if events else n_steps + 1
+            n_end = min(events[0].step if events else n_steps + 1, n + CHUNK_STEPS)
             cursor[0] = -1
             code = loop.chunk(n, n_end, checked)
             n = int(cursor[4])
