@@ -30,7 +30,6 @@ from cosim.notices import show_on_stderr
 from cosim.pipeline import load
 from cosim.report import summary_text, write_reports
 from cosim.report.content import checks_line
-from cosim.journal import remove as remove_journal
 from cosim.result import changed_files
 from cosim.run_folder import RunFolder, default_target
 from cosim.watchdog import watched
@@ -154,7 +153,6 @@ def cmd_run(args) -> int:
                 try:
                     with _signals_held():   # the recording is written whole first
                         result.save(folder.staging, fmt)
-                        remove_journal(folder.staging)
                     if result.record_every == 1 and len(result.times) < 2:
                         print(f"no audit: the run recorded {len(result.times)} sample(s) "
                               "before it stopped", file=sys.stderr)
@@ -174,9 +172,11 @@ def cmd_run(args) -> int:
             out = folder.commit()
         except OSError as exc:
             rescue = _rescue(result, fmt)
+            kept = None if rescue else folder.keep_unfinished(f"could not write the run: {exc}")
             print(f"error: could not write the run into {folder.target}: {exc}; "
                   + (f"the recording (time series and run.json) is saved in {rescue}"
-                     if rescue else "the recording could not be saved anywhere"),
+                     if rescue else f"its samples stay in {kept}/, as they streamed"
+                     if kept else "the recording could not be saved anywhere"),
                   file=sys.stderr)
             return 1
     finally:

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.files import atomic_path
+from cosim.files import atomic_path, jsonable
 from cosim.notices import notice
 
 #: The mapped sample rows and the mapped row count, in the run folder.
@@ -97,10 +97,21 @@ class Journal:
         info = dict(self.info, status="incomplete", error=INCOMPLETE,
                     journal={"data": DATA, "rows": ROWS, "shape": [rows, len(columns)],
                              "columns": list(columns), "every": every})
-        with atomic_path(self.folder / "run.json") as tmp:
-            tmp.write_text(json.dumps(info, indent=2) + "\n")
+        self.info = info
+        self._write_info()
         self.opened = True
         return data, progress, self.prepare
+
+    def _write_info(self) -> None:
+        with atomic_path(self.folder / "run.json") as tmp:
+            tmp.write_text(json.dumps(self.info, indent=2) + "\n")
+
+    def note_events(self, events: list[dict]) -> None:
+        """Put the timed events applied so far, with the work each did, into run.json:
+        the audit of an unfinished run needs them as a finished run's does."""
+        if self.opened:
+            self.info = dict(self.info, events=jsonable(events))
+            self._write_info()
 
     def prepare(self, begin: int, end: int) -> None:
         """Map rows ``begin`` to ``end`` before the loop writes them.

@@ -59,8 +59,8 @@ def guard_numba_cache() -> None:
     def guarded_index(self):
         try:
             return load_index(self)
-        except FileNotFoundError:
-            return {}
+        except OSError:
+            return {}                      # unreadable, not damaged: a miss, file kept
         except Exception as exc:  # noqa: BLE001 - whatever unpickling garbage raises
             damaged(self._index_path, exc)
             return {}

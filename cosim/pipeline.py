@@ -159,7 +159,8 @@ class Simulation(Diagram):
         ``engine`` (``auto``, ``compiled``, ``python``) overrides the diagram's
         ``engine:``; ``profile`` times each block in the compiled loop; with
         ``stream_to`` (a run's staging folder) the recording streams into that folder
-        as the loop runs, under a provisional run.json (:mod:`cosim.journal`). The caller
+        as the loop runs, under a provisional run.json (:mod:`cosim.journal`), until
+        ``Result.save`` into the same folder replaces them with the series. The caller
         closes what it gets (:meth:`Prepared.close`); :meth:`prepared` does that.
 
         Raises

@@ -21,6 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from cosim.files import atomic_path, content_sha256, jsonable, sha256_of
+from cosim.journal import remove as remove_journal
 
 
 def _versions() -> dict:
@@ -112,6 +113,9 @@ class Recording:
         #: Model-exchange FMUs: solver, accepted steps, events, rejected steps.
         self.solver_stats = {b.name: stats for b in plan.blocks
                              if (stats := getattr(b, "solver_stats", lambda: None)())}
+        #: The folder the recording streamed into (:mod:`cosim.journal`), or None.
+        self.streamed_to = plan.journal.folder \
+            if plan.journal is not None and plan.journal.opened else None
         self._df = None
         self._column_index = {c: i for i, c in enumerate(self.columns)}
         self._column_copies: dict[str, np.ndarray] = {}
@@ -215,7 +219,8 @@ class Recording:
         """Write the time series and ``run.json`` into ``directory``.
 
         ``run.json`` records the series file's name and sha256 (``files``), so
-        that a folder whose files belong to different runs is recognised.
+        that a folder whose files belong to different runs is recognised. Saved into
+        the folder the recording streamed into, it removes the journal there.
 
         Parameters
         ----------
@@ -247,6 +252,8 @@ class Recording:
         info["files"] = {series.name: {"sha256": digest}}
         with atomic_path(directory / "run.json") as tmp:
             tmp.write_text(json.dumps(info, indent=2) + "\n")
+        if self.streamed_to is not None and directory.resolve() == self.streamed_to.resolve():
+            remove_journal(directory)    # the series holds the samples now
         return directory
 
     def __repr__(self) -> str:

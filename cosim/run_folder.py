@@ -68,23 +68,29 @@ def default_target(diagram: Path, root: Path = Path("runs")) -> Path:
     raise RunFolderError(f"no free folder name {root / stem}-N")
 
 
-def remove_stale(parent: Path) -> list[Path]:
+def remove_stale(parent: Path, holding: str | None = None) -> list[Path]:
     """Settle what killed runs left in ``parent`` (SIGKILL, a crash, out of memory): each
     ``.NAME.*.partial`` staging folder and ``.NAME.lock`` whose lock no process holds.
 
     A staging folder that holds a ``run.json`` or ``sweep.json`` (:func:`_has_record`)
     is kept as a visible folder (:func:`keep_unfinished`); one without is removed, as
-    is a lock nobody holds. Says what it did; returns the
+    is a lock nobody holds. ``holding``: the name whose lock this process holds (a
+    run into the same ``--out`` again): its staging folders are a killed run's too,
+    since the lock lets no other run write them. Says what it did; returns the
     paths it removed or kept.
     """
     removed, kept = [], []
     for partial in sorted(parent.glob(".*.partial")):
         name = partial.name[1:].rsplit(".", 2)[0]
         lock = parent / f".{name}.lock"
-        if _held(lock):
+        if name != holding and _held(lock):
             continue
         if _has_record(partial):
-            kept.append(keep_unfinished(partial, parent / name))
+            try:
+                kept.append(keep_unfinished(partial, parent / name,
+                                            into_target=name != holding))
+            except (OSError, RunFolderError):
+                pass             # another run settled it first, or it cannot move: left
             continue
         shutil.rmtree(partial, ignore_errors=True)
         removed.append(partial)
@@ -94,6 +100,7 @@ def remove_stale(parent: Path) -> list[Path]:
     if removed:
         notice("removed what a killed run left unfinished: "
                + ", ".join(p.name for p in removed))
+    kept = [k for k in kept if k is not None]
     for folder in kept:
         notice(f"a run was killed before it finished: what it recorded is in {folder}/ "
                + (f"(`cosim audit {folder}` reads it)" if (folder / "run.json").is_file()
@@ -108,11 +115,14 @@ def _has_record(staging: Path) -> bool:
     return any((staging / name).is_file() for name in ("run.json", "sweep.json"))
 
 
-def keep_unfinished(staging: Path, target: Path) -> Path:
+def keep_unfinished(staging: Path, target: Path, into_target: bool = True) -> Path | None:
     """Move the staging folder of a run that will not finish where a user sees it: into
     ``target`` when that is an empty folder (made for the run), else beside it as
-    ``NAME.incomplete`` (``-2``, ``-3``, ... when taken). Returns where it went."""
-    candidates = [target] if target.is_dir() and not any(target.iterdir()) else []
+    ``NAME.incomplete`` (``-2``, ``-3``, ... when taken). Returns where it went, or None
+    when it is gone (another run moved it first). Not into ``target`` unless
+    ``into_target`` (a run about to write there)."""
+    candidates = [target] if into_target and target.is_dir() and not any(target.iterdir()) \
+        else []
     candidates += [target.with_name(f"{target.name}.incomplete" + (f"-{n}" if n > 1 else ""))
                    for n in range(1, 1000)]
     for candidate in candidates:
@@ -121,6 +131,10 @@ def keep_unfinished(staging: Path, target: Path) -> Path:
             return candidate
         except FileExistsError:
             continue
+        except FileNotFoundError:
+            if not staging.exists():
+                return None
+            raise
         except OSError as exc:
             if exc.errno != errno.ENOTEMPTY:
                 raise
@@ -184,7 +198,7 @@ class RunFolder:
             raise RunFolderError(f"cannot create the folder {parent}: {exc.strerror}") from None
         self._lock = self._acquire_lock()
         try:
-            remove_stale(parent)
+            remove_stale(parent, holding=self.target.name)
             if self.target.is_dir() and any(self.target.iterdir()):
                 self._check_replaceable(force, protect)
             try:

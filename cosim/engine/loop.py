@@ -106,6 +106,8 @@ def run_plan(plan: Plan, progress: bool = False) -> Recording:
                 current = plan.slots[due[0].slot]
                 # The change shows from t_n on, also where the output pass would skip it.
                 event_work += apply_events(plan, due, n, t, passes)
+                if plan.journal is not None:
+                    plan.journal.note_events(event_work)
                 next_event = events[0].step if events else -1
             for sl, ratio, gathers, computes in entries:
                 if ratio != 1 and n % ratio:

@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from cosim.errors import SweepError
 from cosim.files import atomic_path, jsonable
+from cosim.notices import notice
 from cosim.sweep.experiment import build_tasks, read_experiment
 from cosim.sweep.headline import VERDICTS
 from cosim.sweep.points import Point, make_points
@@ -256,7 +257,10 @@ def run_sweep(experiment: str | Path, grid: Mapping[str, list] | None = None,
     t_checked = time.perf_counter()
     out = Path(out) if out is not None else None
     if out is not None:
-        write_provisional(out, exp.path, axes, points)
+        try:
+            write_provisional(out, exp.path, axes, points)
+        except OSError as exc:
+            raise SweepError(f"cannot write into {out}: {exc.strerror}") from None
     client, cluster = _connect(scheduler, workers)
     try:
         n_workers = len(client.nthreads())
@@ -349,7 +353,7 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
         bar = tqdm(total=len(futures), unit="run", desc="sweep", file=sys.stderr,
                    leave=True, mininterval=0.25)
     deaths = _WorkerDeaths()
-    rows = open(out / ROWS, "a", encoding="utf-8") if out is not None else None
+    rows = open(out / ROWS, "w", encoding="utf-8") if out is not None else None
     try:
         for future in distributed.as_completed(futures):
             i = index[future.key]
@@ -361,8 +365,7 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
                 with atomic_path(out / "series" / f"run_{i}.parquet") as tmp:
                     series.to_parquet(tmp, index=False)
             if rows is not None:
-                rows.write(json.dumps(jsonable(outcomes[i])) + "\n")
-                rows.flush()           # in the kernel's hands: a SIGKILL keeps the line
+                rows = _streamed(rows, outcomes[i])
             future.release()
             if bar is not None:
                 bar.update(1)
@@ -375,10 +378,31 @@ def run_tasks(client, tasks: list, blobs: dict, out: Path | None = None,
     finally:
         deaths.close()
         if rows is not None:
-            rows.close()
+            try:
+                rows.close()
+            except OSError:
+                pass
         if bar is not None:
             bar.close()
     return outcomes, False
+
+
+def _streamed(rows, outcome: dict):
+    """Append one point's row to :data:`ROWS` (flushed: in the kernel's hands, a SIGKILL
+    keeps the line); the file, or None when the disk refused it: the rows are in
+    memory still, and the sweep's end writes them or rescues them."""
+    try:
+        rows.write(json.dumps(jsonable(outcome)) + "\n")
+        rows.flush()
+        return rows
+    except OSError as exc:
+        notice(f"the sweep's rows no longer stream to {rows.name} ({exc.strerror}): a "
+               "sweep killed from now on loses the rows not written")
+        try:
+            rows.close()
+        except OSError:
+            pass
+        return None
 
 
 def _stuck_tasks(client) -> set:

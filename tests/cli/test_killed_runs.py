@@ -31,8 +31,10 @@ from cosim.run_folder import RunFolder, remove_stale
 
 from ..conftest import LONG_RUN as LONG
 from ..conftest import ROOT
+from ..support import CRASH_C, shared_library
 
 MSD = ROOT / "diagrams" / "examples" / "msd.yaml"
+OSC = ROOT / "diagrams" / "examples" / "oscillator.yaml"
 
 CRASH = """
 time: {{start: 0, stop: 10, step: 0.01}}
@@ -76,24 +78,28 @@ def test_a_dead_runs_lock_and_empty_staging_go_its_recording_stays_a_live_one_is
 
 def test_the_streamed_recording_is_the_run_bit_for_bit_and_audits_the_same(tmp_path):
     """While the run is not saved, its folder is a readable run: the same series as the
-    finished recording, and the same audit."""
+    finished recording, and the same audit, the work of a timed event included."""
     staging = tmp_path / "staging"
     staging.mkdir()
-    result = cosim.load(MSD).run(stop_time=2.0, stream_to=staging)
-    assert result.ok
+    event = {"at": 1.01, "block": "coupling", "parameter": "k", "value": 20000.0}
+    result = cosim.load(OSC, {"events": [event]}).run(stop_time=2.0, stream_to=staging)
+    assert result.ok and result.events[0]["work_J"] != 0.0
     mapped = result.data                         # the samples live in the file
     while not isinstance(mapped, np.memmap):
         mapped = mapped.base
     assert os.path.samefile(mapped.filename, staging / DATA)
     info, frame = read_run(staging)
     assert info["status"] == "incomplete" and "journal" in info
-    assert info["samples"] == len(result.times) == 2001
+    assert info["samples"] == len(result.times) == 4001
+    assert info["events"] == result.events
     pd.testing.assert_frame_equal(frame, result.df, check_exact=True)
     audited, finished = audit_run(info, frame), result.audit()
     assert audited["ports"].keys() == finished["ports"].keys()
     for port, entry in finished["ports"].items():
         assert audited["ports"][port]["energy_J"] == entry["energy_J"]
-    assert audited["summary"]["passed"] == finished["summary"]["passed"]
+    for bond, entry in finished["bonds"].items():
+        assert audited["bonds"][bond]["residual_J"] == entry["residual_J"]
+    assert audited["summary"] == finished["summary"]
     # the finished run replaces it: series, final run.json, no journal
     result.save(staging)
     cosim.journal.remove(staging)
@@ -166,11 +172,7 @@ def test_after_sigkill_the_next_run_shows_the_killed_runs_samples(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 def test_a_segfaulting_block_keeps_every_sample_before_the_crash(tmp_path):
-    source = tmp_path / "crash.c"
-    source.write_text("void crash(void) { *(volatile int *)0 = 1; }\n")
-    library = tmp_path / "libcrash.so"
-    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-o", str(library), str(source)],
-                   check=True)
+    library = shared_library(tmp_path, "crash", CRASH_C)
     diagram = tmp_path / "crash.yaml"
     diagram.write_text(CRASH.format(library=library))
     runs = tmp_path / "runs"
@@ -186,3 +188,31 @@ def test_a_segfaulting_block_keeps_every_sample_before_the_crash(tmp_path):
     # update of 0.49 s (Gauss-Seidel), so the complete samples are those of 0 .. 0.48 s
     assert len(frame) == 49 and frame["time"].iloc[-1] == 48 * 0.01
     assert np.array_equal(frame["call.y"].to_numpy(), frame["time"].to_numpy())
+
+
+def test_a_run_into_the_same_out_again_shows_the_killed_one(tmp_path):
+    """The new run holds the name's lock before it looks: the killed run's staging
+    folder of that name is stale all the same, and kept beside it."""
+    killed = tmp_path / ".a.abc12345.partial"
+    killed.mkdir()
+    (killed / "run.json").write_text('{"status": "incomplete"}')
+    again = RunFolder(tmp_path / "a")
+    try:
+        assert (tmp_path / "a.incomplete" / "run.json").is_file() and not killed.exists()
+    finally:
+        again.abandon()
+
+
+def test_a_staging_folder_another_run_settled_first_is_no_error(tmp_path, monkeypatch):
+    from cosim import run_folder
+    killed = tmp_path / ".b.def67890.partial"
+    killed.mkdir()
+    (killed / "run.json").write_text("{}")
+    real = os.rename
+
+    def raced(source, target):           # another process moved it a moment before
+        shutil.rmtree(source)
+        return real(source, target)
+
+    monkeypatch.setattr(run_folder.os, "rename", raced)
+    assert remove_stale(tmp_path) == []
