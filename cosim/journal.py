@@ -12,8 +12,9 @@ never returns.
 
 Before the loop starts, the staging folder gets a ``run.json`` with ``status:
 incomplete`` and a ``journal`` entry saying how to read the rows
-(:func:`read_journal`); the finished run writes its series and final run.json
-over them and removes the journal (:meth:`Journal.remove`). The space is
+(:func:`read_journal`); the finished run's ``Result.save`` into that folder
+writes its series and final run.json over them and removes the journal
+(:func:`remove`). The space is
 reserved with ``posix_fallocate`` first: a full disk is known before the run and
 never kills it with SIGBUS halfway; a recording that would not leave room for the
 time series written after it is not streamed either (it then stays in memory, with

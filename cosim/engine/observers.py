@@ -206,8 +206,8 @@ def make_observers(plan) -> tuple[Recorder, Recorder, PowerMeter]:
     """
     ny = plan.layout.n_outputs
     rows = plan.n_steps // plan.record_every + 1
-    journal = getattr(plan, "journal", None)
-    space = journal.open(rows, plan.record_columns, plan.record_every) if journal else None
+    space = plan.journal.open(rows, plan.record_columns, plan.record_every) \
+        if plan.journal is not None else None
     try:
         recorder = Recorder(plan.record_index, ny, plan.n_steps, plan.record_every, space)
         store = recorder
